@@ -1,0 +1,221 @@
+//! The typed task model: what name resolution and type checking produce from the AST.
+//!
+//! Names are resolved to dense ids; atoms inside skills are patterns over the skill's
+//! parameters, atoms in goals are ground. Every definition keeps its source span so
+//! diagnostics, traces and the editor can point back at the declaration.
+
+use policyc_syntax::Span;
+use serde::Serialize;
+
+macro_rules! id_type {
+    ($($name:ident),*) => {$(
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+        pub struct $name(pub u32);
+        impl $name {
+            pub fn index(self) -> usize { self.0 as usize }
+        }
+    )*};
+}
+id_type!(TypeId, EntityId, ConditionId, SkillId);
+
+#[derive(Clone, Debug)]
+pub struct TypeDef {
+    pub name: String,
+    pub supertype: Option<TypeId>,
+    /// Span of the name in the declaration.
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct EntityDef {
+    pub name: String,
+    pub ty: TypeId,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct ParamDef {
+    pub name: String,
+    pub ty: TypeId,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct ConditionDef {
+    pub name: String,
+    pub params: Vec<ParamDef>,
+    /// At most one ground instance holds at a time (`RobotAt`).
+    pub exclusive: bool,
+    pub span: Span,
+}
+
+/// An argument of an atom inside a skill declaration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum PatternArg {
+    /// The skill's parameter with this index.
+    Param(usize),
+    /// A constant entity.
+    Entity(EntityId),
+    /// `_` (only in `del`): matches any entity.
+    Wildcard,
+}
+
+/// `InHand(o)` inside a skill: a condition applied to parameters, entities or `_`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AtomPattern {
+    pub condition: ConditionId,
+    pub args: Vec<PatternArg>,
+    /// Span of the atom in the source, for labels on pre-conditions.
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct SkillDef {
+    pub name: String,
+    pub params: Vec<ParamDef>,
+    /// Pre-conditions in the order the author wrote them (all `pre` clauses, concatenated).
+    pub pre: Vec<AtomPattern>,
+    pub post: Vec<AtomPattern>,
+    pub del: Vec<AtomPattern>,
+    /// Lower is tried first among achievers of one condition (default 1).
+    pub cost: f64,
+    /// Span of the skill's name.
+    pub span: Span,
+    /// Span of the whole declaration.
+    pub decl_span: Span,
+}
+
+/// A condition applied to entities: `ObjectAt(cube, delivery)`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct GroundAtom {
+    pub condition: ConditionId,
+    pub args: Vec<EntityId>,
+}
+
+/// A skill applied to entities: `MoveTo(cube)`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct GroundAction {
+    pub skill: SkillId,
+    pub args: Vec<EntityId>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GoalKind {
+    Always,
+    Achieve,
+}
+
+/// One goal after `for` expansion.
+#[derive(Clone, Debug)]
+pub struct Goal {
+    pub kind: GoalKind,
+    pub atom: GroundAtom,
+    /// Span of the goal line it came from (shared by all instances of a `for` goal).
+    pub span: Span,
+    /// Span of the goal's atom.
+    pub atom_span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct Task {
+    pub name: String,
+    pub goals: Vec<Goal>,
+    pub span: Span,
+}
+
+/// Everything a file (and the modules it uses) declares, resolved and type-checked.
+#[derive(Clone, Debug, Default)]
+pub struct Model {
+    pub types: Vec<TypeDef>,
+    pub entities: Vec<EntityDef>,
+    pub conditions: Vec<ConditionDef>,
+    pub skills: Vec<SkillDef>,
+    pub tasks: Vec<Task>,
+}
+
+impl Model {
+    pub fn ty(&self, id: TypeId) -> &TypeDef {
+        &self.types[id.index()]
+    }
+    pub fn entity(&self, id: EntityId) -> &EntityDef {
+        &self.entities[id.index()]
+    }
+    pub fn condition(&self, id: ConditionId) -> &ConditionDef {
+        &self.conditions[id.index()]
+    }
+    pub fn skill(&self, id: SkillId) -> &SkillDef {
+        &self.skills[id.index()]
+    }
+
+    pub fn maybe_type(&self, name: &str) -> Option<TypeId> {
+        self.types.iter().position(|t| t.name == name).map(|i| TypeId(i as u32))
+    }
+    pub fn maybe_entity(&self, name: &str) -> Option<EntityId> {
+        self.entities.iter().position(|e| e.name == name).map(|i| EntityId(i as u32))
+    }
+    pub fn maybe_condition(&self, name: &str) -> Option<ConditionId> {
+        self.conditions.iter().position(|c| c.name == name).map(|i| ConditionId(i as u32))
+    }
+    pub fn maybe_skill(&self, name: &str) -> Option<SkillId> {
+        self.skills.iter().position(|s| s.name == name).map(|i| SkillId(i as u32))
+    }
+    pub fn maybe_task(&self, name: &str) -> Option<&Task> {
+        self.tasks.iter().find(|t| t.name == name)
+    }
+
+    /// `sub` is `sup` or (transitively) declared with `sup` as supertype.
+    /// Bounded by the number of types, so a cycle (already reported) cannot hang it.
+    pub fn is_subtype(&self, sub: TypeId, sup: TypeId) -> bool {
+        let mut current = Some(sub);
+        for _ in 0..=self.types.len() {
+            match current {
+                Some(t) if t == sup => return true,
+                Some(t) => current = self.ty(t).supertype,
+                None => return false,
+            }
+        }
+        false
+    }
+
+    /// Entities whose type is `ty` or a subtype of it, in declaration order.
+    pub fn entities_of(&self, ty: TypeId) -> impl Iterator<Item = EntityId> + '_ {
+        self.entities
+            .iter()
+            .enumerate()
+            .filter(move |(_, e)| self.is_subtype(e.ty, ty))
+            .map(|(i, _)| EntityId(i as u32))
+    }
+
+    /// `ObjectAt(cube, delivery)`.
+    pub fn atom_name(&self, atom: &GroundAtom) -> String {
+        self.applied_name(&self.condition(atom.condition).name, &atom.args)
+    }
+
+    /// `MoveTo(cube)`.
+    pub fn action_name(&self, action: &GroundAction) -> String {
+        self.applied_name(&self.skill(action.skill).name, &action.args)
+    }
+
+    fn applied_name(&self, head: &str, args: &[EntityId]) -> String {
+        if args.is_empty() {
+            return head.to_string();
+        }
+        let args: Vec<&str> = args.iter().map(|&e| self.entity(e).name.as_str()).collect();
+        format!("{head}({})", args.join(", "))
+    }
+
+    /// Instantiate a skill's pattern with ground arguments. `None` for a `_` argument.
+    pub fn maybe_instantiate(&self, pattern: &AtomPattern, args: &[EntityId]) -> Option<GroundAtom> {
+        let args = pattern
+            .args
+            .iter()
+            .map(|arg| match *arg {
+                PatternArg::Param(i) => args.get(i).copied(),
+                PatternArg::Entity(e) => Some(e),
+                PatternArg::Wildcard => None,
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(GroundAtom { condition: pattern.condition, args })
+    }
+}

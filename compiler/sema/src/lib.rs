@@ -1,0 +1,87 @@
+//! Semantic analysis: resolves the AST into the typed [`Model`], backchains every task into a
+//! [`Bt`], and runs the checks of SPEC §2 (types, arity, binding, achievers, cycles, chattering).
+//!
+//! No I/O: modules named by `use` come in through [`ModuleLoader`]; the embedded standard
+//! library is [`Stdlib`].
+
+pub mod chatter;
+pub mod falsify;
+pub mod plan;
+pub mod resolve;
+
+use policyc_ir::{bt::Bt, model::Model};
+use policyc_syntax::{ast, diagnostic::sort_diagnostics, Diagnostic, FileId, SourceMap};
+
+pub use resolve::{Symbol, SymbolIndex};
+
+/// The text of `stdlib/moma.pol`, embedded so `use moma` works with no files installed.
+pub const MOMA_SOURCE: &str = include_str!("../../../stdlib/moma.pol");
+/// Display name of the embedded stdlib in diagnostics and the editor.
+pub const MOMA_NAME: &str = "<stdlib>/moma.pol";
+
+/// Where `use NAME` finds its source text. The CLI and LSP supply this; the compiler reads no files.
+pub trait ModuleLoader {
+    /// `(display name, text)` of module `name`, or `None` if there is no such module.
+    fn maybe_load(&self, name: &str) -> Option<(String, String)>;
+}
+
+/// The embedded standard library: `use moma`.
+pub struct Stdlib;
+
+impl ModuleLoader for Stdlib {
+    fn maybe_load(&self, name: &str) -> Option<(String, String)> {
+        (name == "moma").then(|| (MOMA_NAME.to_string(), MOMA_SOURCE.to_string()))
+    }
+}
+
+/// Options that change what the checks report.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Options {
+    /// `--allow chattering`: chattering errors become warnings and the author's order is kept.
+    pub allow_chattering: bool,
+}
+
+/// Everything the front end learned about one file.
+#[derive(Debug)]
+pub struct Analysis {
+    pub sources: SourceMap,
+    /// The file that was checked (modules it uses are other files in `sources`).
+    pub file: FileId,
+    /// Syntax trees by file: the checked file first, then used modules.
+    pub asts: Vec<(FileId, ast::File)>,
+    pub model: Model,
+    /// Definitions and references of every name, for the language server.
+    pub symbols: SymbolIndex,
+    /// One BT per task that planned without errors, in task order (`None` where planning failed).
+    pub bts: Vec<Option<Bt>>,
+    /// All diagnostics of all stages, sorted by position.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl Analysis {
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Parse, resolve, type-check and plan `text`. Never fails: problems are diagnostics.
+pub fn analyze(name: &str, text: &str, loader: &dyn ModuleLoader, options: Options) -> Analysis {
+    let mut sources = SourceMap::new();
+    let file = sources.add(name, text);
+    let (ast, mut diagnostics) = policyc_syntax::parser::parse(file, text);
+    let mut asts = vec![(file, ast)];
+
+    let resolved = resolve::resolve(&mut sources, &mut asts, loader);
+    diagnostics.extend(resolved.diagnostics);
+
+    let mut bts = Vec::with_capacity(resolved.model.tasks.len());
+    for task in &resolved.model.tasks {
+        let planned = plan::plan(&resolved.model, task, options);
+        diagnostics.extend(planned.diagnostics);
+        bts.push(planned.bt);
+    }
+
+    sort_diagnostics(&mut diagnostics);
+    diagnostics.dedup();
+    Analysis { sources, file, asts, model: resolved.model, symbols: resolved.symbols, bts, diagnostics }
+}

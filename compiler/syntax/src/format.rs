@@ -1,0 +1,1 @@
+//! The canonical formatter (`policyc fmt`): one layout for every file, comments kept.
