@@ -74,14 +74,59 @@ pub fn analyze(name: &str, text: &str, loader: &dyn ModuleLoader, options: Optio
     let resolved = resolve::resolve(&mut sources, &mut asts, loader);
     diagnostics.extend(resolved.diagnostics);
 
+    // Planning a model with resolution errors would only add confusing follow-up errors.
+    let front_end_ok = !diagnostics.iter().any(Diagnostic::is_error);
     let mut bts = Vec::with_capacity(resolved.model.tasks.len());
     for task in &resolved.model.tasks {
-        let planned = plan::plan(&resolved.model, task, options);
-        diagnostics.extend(planned.diagnostics);
-        bts.push(planned.bt);
+        if front_end_ok {
+            let planned = plan::plan(&resolved.model, task, options);
+            diagnostics.extend(planned.diagnostics);
+            bts.push(planned.bt);
+        } else {
+            bts.push(None);
+        }
     }
 
     sort_diagnostics(&mut diagnostics);
     diagnostics.dedup();
     Analysis { sources, file, asts, model: resolved.model, symbols: resolved.symbols, bts, diagnostics }
+}
+
+/// The task a command (`compile`, `run`, `metrics`, …) works on: the one named `requested`, or
+/// the file's only task. A diagnostic when there is none, or several and none was named.
+pub fn select_task(analysis: &Analysis, requested: Option<&str>) -> Result<usize, Diagnostic> {
+    let file_start = policyc_syntax::Span::new(analysis.file, 0, 0);
+    let tasks = &analysis.model.tasks;
+    match requested {
+        Some(name) => tasks.iter().position(|t| t.name == name).ok_or_else(|| {
+            let known: Vec<&str> = tasks.iter().map(|t| t.name.as_str()).collect();
+            let help = if known.is_empty() {
+                "this file declares no task".to_string()
+            } else {
+                format!("the file's tasks are: {}", known.join(", "))
+            };
+            Diagnostic::new(policyc_syntax::Code::MissingTask, format!("no task named `{name}`"), file_start)
+                .with_help(help)
+        }),
+        None => match tasks.len() {
+            0 => Err(Diagnostic::new(
+                policyc_syntax::Code::MissingTask,
+                "this file declares no task",
+                file_start,
+            )
+            .with_help("add a task, e.g. `task Fetch { goal ObjectAt(cube, delivery) }`")),
+            1 => Ok(0),
+            _ => {
+                let names: Vec<&str> = tasks.iter().map(|t| t.name.as_str()).collect();
+                let mut diagnostic = Diagnostic::new(
+                    policyc_syntax::Code::AmbiguousTask,
+                    format!("this file declares {} tasks; say which one to use", tasks.len()),
+                    tasks[1].span,
+                )
+                .with_help(format!("pass `--task NAME`, one of: {}", names.join(", ")));
+                diagnostic = diagnostic.with_label(tasks[0].span, "first task");
+                Err(diagnostic)
+            }
+        },
+    }
 }
