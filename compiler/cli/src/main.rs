@@ -1,5 +1,81 @@
-//! The `policyc` command-line interface: the only I/O shell of the compiler besides the language server.
+//! The `policyc` command-line interface: the only I/O shell of the compiler besides the
+//! language server. Every command reads files, calls the compiler crates (which do no I/O),
+//! renders diagnostics and exits 0 (ok), 1 (errors in the input) or 2 (usage or I/O error).
 
-fn main() {
-    std::process::exit(0)
+mod commands;
+mod io;
+mod lsp;
+mod render;
+
+use clap::{Parser, Subcommand};
+use render::MessageFormat;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "policyc", version, about = "A language and compiler for robot task policies")]
+struct Cli {
+    /// How diagnostics are printed.
+    #[arg(long, global = true, value_enum, default_value = "human")]
+    message_format: MessageFormat,
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Checks that can be downgraded from errors to warnings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Allow {
+    /// Compile a chattering pre-condition order as written (to show the chattering at run time).
+    Chattering,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check files and print diagnostics (exit 1 on errors).
+    Check {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Turn these errors into warnings.
+        #[arg(long, value_enum)]
+        allow: Vec<Allow>,
+    },
+    /// Format files in place with the canonical layout (comments are kept).
+    Fmt {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Change nothing; exit 1 naming the files that would change.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Compile a policy to a target and print it (or write it to `-o OUT`).
+    Compile(commands::compile::CompileArgs),
+    /// The paper's metrics (nodes, edges, cyclomatic complexity, graphical/active elements, effort).
+    Metrics(commands::metrics::MetricsArgs),
+    /// Exact graph edit distance between two policies' compiled structures, with the edit script.
+    Diff(commands::diff::DiffArgs),
+    /// Check that the BT, the FSM and the HFSM choose the same action in every valuation.
+    Verify(commands::verify::VerifyArgs),
+    /// Run the language server on stdio (for editors).
+    Lsp,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let format = cli.message_format;
+    let result = match cli.command {
+        Command::Check { files, allow } => commands::check::run(&files, &allow, format),
+        Command::Fmt { files, check } => commands::fmt::run(&files, check, format),
+        Command::Compile(args) => commands::compile::run(&args, format),
+        Command::Metrics(args) => commands::metrics::run(&args, format),
+        Command::Diff(args) => commands::diff::run(&args, format),
+        Command::Verify(args) => commands::verify::run(&args, format),
+        Command::Lsp => lsp::run(),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::from(2)
+        }
+    }
 }

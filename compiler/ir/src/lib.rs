@@ -4,4 +4,10 @@
 
 pub mod bt;
 pub mod emit;
+pub mod fsm;
+pub mod ged;
+pub mod hfsm;
+pub mod lower;
+pub mod metrics;
 pub mod model;
+pub mod verify;

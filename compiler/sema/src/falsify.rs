@@ -1,1 +1,222 @@
-//! The "falsifies" relation: which ground atoms a skill instance makes false (`del`, `_`, `exclusive`).
+//! The "falsifies" relation: which ground atoms a skill instance makes false (`del`, `_`,
+//! `exclusive`), and which it makes true (`post`).
+//!
+//! Every check that reasons about effects (the chattering-order check, the property tests,
+//! later the symbolic world) uses these functions, so "undoes" means one thing everywhere.
+//! They are on the hot path of planning large trees, so none of them allocates except
+//! [`post_atoms`] and [`undo_patterns`], which callers use once per ground action.
+//!
+//! Semantics (STRIPS-like, `post` wins over `del`): a ground action falsifies a ground atom
+//! when it does not make the atom true and either
+//! - one of its `del` patterns matches the atom (`_` matches any entity), or
+//! - it makes `C(x)` true for an `exclusive` condition `C` and the atom is `C(y)` with y ≠ x
+//!   (the robot is at one place at a time).
+
+use policyc_ir::model::{AtomPattern, ConditionId, EntityId, GroundAction, GroundAtom, Model, PatternArg};
+
+/// Does `pattern`, instantiated with the action's arguments, match `atom`? `_` matches anything.
+/// A parameter index out of range (a malformed model) never matches.
+pub fn pattern_matches(pattern: &AtomPattern, action_args: &[EntityId], atom: &GroundAtom) -> bool {
+    if pattern.condition != atom.condition || pattern.args.len() != atom.args.len() {
+        return false;
+    }
+    pattern.args.iter().zip(&atom.args).all(|(arg, &entity)| match *arg {
+        PatternArg::Param(i) => action_args.get(i) == Some(&entity),
+        PatternArg::Entity(e) => e == entity,
+        PatternArg::Wildcard => true,
+    })
+}
+
+/// Does the action make `atom` true (one of its `post` atoms is exactly `atom`)?
+pub fn makes_true(model: &Model, action: &GroundAction, atom: &GroundAtom) -> bool {
+    model.skill(action.skill).post.iter().any(|post| pattern_matches(post, &action.args, atom))
+}
+
+/// Does the action make `atom` false? See the module documentation for the rule.
+pub fn falsifies(model: &Model, action: &GroundAction, atom: &GroundAtom) -> bool {
+    let skill = model.skill(action.skill);
+    let deleted = skill.del.iter().any(|del| pattern_matches(del, &action.args, atom));
+    let displaced = !deleted
+        && model.condition(atom.condition).exclusive
+        && skill.post.iter().any(|post| {
+            post.condition == atom.condition && !pattern_matches(post, &action.args, atom)
+        });
+    (deleted || displaced) && !makes_true(model, action, atom)
+}
+
+/// The ground atoms the action makes true, in the order of its `post` clause.
+/// A `post` atom that cannot be grounded (a `_`, rejected by the front end) is skipped.
+pub fn post_atoms(model: &Model, action: &GroundAction) -> Vec<GroundAtom> {
+    model.skill(action.skill).post.iter().filter_map(|post| model.maybe_instantiate(post, &action.args)).collect()
+}
+
+/// How an [`UndoPattern`] selects the atoms it undoes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UndoKind {
+    /// A `del` atom: undoes the atoms whose arguments match (`None` is `_`).
+    Deleted,
+    /// A `post` atom of an `exclusive` condition: undoes the *other* instances of it.
+    Displaced,
+}
+
+/// One way a ground action can falsify atoms of one condition, for indexed look-ups:
+/// a check scans only the atoms of `condition` (narrowed by the first fixed argument)
+/// instead of every atom it knows.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UndoPattern {
+    pub condition: ConditionId,
+    /// Ground arguments; `None` only for a `_` of a `del` pattern.
+    pub args: Vec<Option<EntityId>>,
+    pub kind: UndoKind,
+}
+
+impl UndoPattern {
+    /// A candidate test only: [`falsifies`] is the final word (it also applies "post wins").
+    pub fn may_undo(&self, atom: &GroundAtom) -> bool {
+        if atom.condition != self.condition || atom.args.len() != self.args.len() {
+            return false;
+        }
+        let same = self.args.iter().zip(&atom.args).all(|(arg, entity)| arg.is_none_or(|a| a == *entity));
+        match self.kind {
+            UndoKind::Deleted => same,
+            UndoKind::Displaced => !same,
+        }
+    }
+
+    /// The first argument position with a fixed entity, for narrowing an index look-up.
+    /// Only meaningful for [`UndoKind::Deleted`]: a displaced atom differs somewhere, not here.
+    pub fn maybe_fixed_arg(&self) -> Option<(usize, EntityId)> {
+        match self.kind {
+            UndoKind::Deleted => self.args.iter().enumerate().find_map(|(i, a)| a.map(|e| (i, e))),
+            UndoKind::Displaced => None,
+        }
+    }
+}
+
+/// Every way the action can falsify atoms: its `del` patterns and its exclusive `post` atoms.
+pub fn undo_patterns(model: &Model, action: &GroundAction) -> Vec<UndoPattern> {
+    let skill = model.skill(action.skill);
+    let ground = |pattern: &AtomPattern| -> Vec<Option<EntityId>> {
+        pattern
+            .args
+            .iter()
+            .map(|arg| match *arg {
+                PatternArg::Param(i) => action.args.get(i).copied(),
+                PatternArg::Entity(e) => Some(e),
+                PatternArg::Wildcard => None,
+            })
+            .collect()
+    };
+    let deleted = skill.del.iter().map(|del| UndoPattern { condition: del.condition, args: ground(del), kind: UndoKind::Deleted });
+    let displaced = skill
+        .post
+        .iter()
+        .filter(|post| model.condition(post.condition).exclusive)
+        .map(|post| UndoPattern { condition: post.condition, args: ground(post), kind: UndoKind::Displaced });
+    deleted.chain(displaced).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use policyc_ir::model::{ConditionDef, EntityDef, ParamDef, SkillDef, SkillId, TypeDef, TypeId};
+    use policyc_syntax::Span;
+
+    fn param(name: &str) -> ParamDef {
+        ParamDef { name: name.into(), ty: TypeId(0), span: Span::default() }
+    }
+
+    fn atom(condition: u32, args: Vec<PatternArg>) -> AtomPattern {
+        AtomPattern { condition: ConditionId(condition), args, span: Span::default() }
+    }
+
+    /// RobotAt(exclusive), InHand, ObjectAt, Docked; MoveTo and Pick as in the stdlib.
+    fn domain() -> Model {
+        let condition = |name: &str, arity: usize, exclusive: bool| ConditionDef {
+            name: name.into(),
+            params: (0..arity).map(|i| param(&format!("p{i}"))).collect(),
+            exclusive,
+            span: Span::default(),
+        };
+        let skill = |name: &str, params: usize, post: Vec<AtomPattern>, del: Vec<AtomPattern>| SkillDef {
+            name: name.into(),
+            params: (0..params).map(|i| param(&format!("p{i}"))).collect(),
+            pre: Vec::new(),
+            post,
+            del,
+            cost: 1.0,
+            span: Span::default(),
+            decl_span: Span::default(),
+        };
+        Model {
+            types: vec![TypeDef { name: "Location".into(), supertype: None, span: Span::default() }],
+            entities: ["cube", "delivery"]
+                .iter()
+                .map(|n| EntityDef { name: n.to_string(), ty: TypeId(0), span: Span::default() })
+                .collect(),
+            conditions: vec![
+                condition("RobotAt", 1, true),
+                condition("InHand", 1, false),
+                condition("ObjectAt", 2, false),
+                condition("Docked", 0, false),
+            ],
+            skills: vec![
+                skill("MoveTo", 1, vec![atom(0, vec![PatternArg::Param(0)])], vec![atom(3, vec![])]),
+                skill(
+                    "Pick",
+                    1,
+                    vec![atom(1, vec![PatternArg::Param(0)])],
+                    vec![atom(2, vec![PatternArg::Param(0), PatternArg::Wildcard])],
+                ),
+            ],
+            tasks: Vec::new(),
+        }
+    }
+
+    const CUBE: EntityId = EntityId(0);
+    const DELIVERY: EntityId = EntityId(1);
+
+    fn ground(condition: u32, args: &[EntityId]) -> GroundAtom {
+        GroundAtom { condition: ConditionId(condition), args: args.to_vec() }
+    }
+
+    #[test]
+    fn exclusive_post_falsifies_other_instances_only() {
+        let model = domain();
+        let move_to_cube = GroundAction { skill: SkillId(0), args: vec![CUBE] };
+        assert!(falsifies(&model, &move_to_cube, &ground(0, &[DELIVERY])));
+        assert!(!falsifies(&model, &move_to_cube, &ground(0, &[CUBE])));
+        assert!(makes_true(&model, &move_to_cube, &ground(0, &[CUBE])));
+    }
+
+    #[test]
+    fn del_with_wildcard_matches_any_argument() {
+        let model = domain();
+        let pick_cube = GroundAction { skill: SkillId(1), args: vec![CUBE] };
+        assert!(falsifies(&model, &pick_cube, &ground(2, &[CUBE, DELIVERY])));
+        assert!(falsifies(&model, &pick_cube, &ground(2, &[CUBE, CUBE])));
+        assert!(!falsifies(&model, &pick_cube, &ground(2, &[DELIVERY, DELIVERY])));
+        assert!(!falsifies(&model, &pick_cube, &ground(1, &[CUBE])));
+    }
+
+    #[test]
+    fn nullary_del_falsifies_the_nullary_atom() {
+        let model = domain();
+        let move_to = GroundAction { skill: SkillId(0), args: vec![DELIVERY] };
+        assert!(falsifies(&model, &move_to, &ground(3, &[])));
+        assert!(!falsifies(&model, &move_to, &ground(1, &[DELIVERY])));
+    }
+
+    #[test]
+    fn undo_patterns_are_candidates_for_falsifies() {
+        let model = domain();
+        let move_to_cube = GroundAction { skill: SkillId(0), args: vec![CUBE] };
+        let patterns = undo_patterns(&model, &move_to_cube);
+        assert_eq!(patterns.len(), 2);
+        assert_eq!(patterns[0].kind, UndoKind::Deleted);
+        assert_eq!(patterns[1], UndoPattern { condition: ConditionId(0), args: vec![Some(CUBE)], kind: UndoKind::Displaced });
+        assert!(patterns[1].may_undo(&ground(0, &[DELIVERY])));
+        assert!(!patterns[1].may_undo(&ground(0, &[CUBE])));
+        assert_eq!(post_atoms(&model, &move_to_cube), vec![ground(0, &[CUBE])]);
+    }
+}

@@ -79,7 +79,7 @@ pub fn analyze(name: &str, text: &str, loader: &dyn ModuleLoader, options: Optio
     let mut bts = Vec::with_capacity(resolved.model.tasks.len());
     for task in &resolved.model.tasks {
         if front_end_ok {
-            let planned = plan::plan(&resolved.model, task, options);
+            let planned = plan::plan_with_sources(&resolved.model, task, options, Some(&sources));
             diagnostics.extend(planned.diagnostics);
             bts.push(planned.bt);
         } else {
@@ -87,9 +87,42 @@ pub fn analyze(name: &str, text: &str, loader: &dyn ModuleLoader, options: Optio
         }
     }
 
+    diagnostics.extend(unused_skills(&resolved.model, file, &bts));
+
     sort_diagnostics(&mut diagnostics);
     diagnostics.dedup();
     Analysis { sources, file, asts, model: resolved.model, symbols: resolved.symbols, bts, diagnostics }
+}
+
+/// A warning for every skill of the checked file (not of a used module) that no task's BT
+/// contains. Only when the file has tasks and every one of them planned, so a skill is not
+/// called unused just because planning stopped early.
+fn unused_skills(model: &Model, file: FileId, bts: &[Option<Bt>]) -> Vec<Diagnostic> {
+    if bts.is_empty() || bts.iter().any(Option::is_none) {
+        return Vec::new();
+    }
+    let mut used = vec![false; model.skills.len()];
+    for node in bts.iter().flatten().flat_map(|bt| &bt.nodes) {
+        if let policyc_ir::bt::NodeKind::Action(action) = &node.kind {
+            if let Some(flag) = used.get_mut(action.skill.index()) {
+                *flag = true;
+            }
+        }
+    }
+    model
+        .skills
+        .iter()
+        .zip(used)
+        .filter(|(skill, used)| !used && skill.span.file == file)
+        .map(|(skill, _)| {
+            Diagnostic::new(
+                policyc_syntax::Code::UnusedDeclaration,
+                format!("skill `{}` is never used: no task needs what it achieves", skill.name),
+                skill.span,
+            )
+            .with_help("remove it, or add a goal that needs one of its post-conditions")
+        })
+        .collect()
 }
 
 /// The task a command (`compile`, `run`, `metrics`, …) works on: the one named `requested`, or

@@ -1,5 +1,265 @@
 //! The shared runtime: every target (BT, FSM, seq-FSM, HFSM) runs the same skill objects
 //! against the same world through one interface, so "same skills, different container"
 //! holds by construction. This crate never depends on a physics engine.
+//!
+//! # Running a policy
+//!
+//! ```text
+//! let analysis = policyc_sema::analyze(name, text, &Stdlib, Options::default());
+//! let bt = analysis.bts[task].as_ref()?;                // or an Fsm / Hfsm lowered from it
+//! let scenario = Scenario::parse(&toml_text, &analysis.model)?;   // or Scenario::default()
+//! let mut world = SymbolicWorld::new(&analysis.model, &scenario, seed);
+//! let mut trace = JsonlTrace::new(BufWriter::new(File::create(path)?));  // or NoTrace
+//! let summary = run(&Policy::Bt(bt), &analysis.model, &mut world, &RunConfig::default(), &mut trace)?;
+//! trace.finish()?;
+//! std::process::exit(if summary.is_success() { 0 } else { 1 });
+//! ```
+//!
+//! [`run`] binds every skill and condition the policy uses to the world's implementations by
+//! name (one skill object per ground action, shared by every node or state that runs it) and
+//! refuses to start with [`MissingImplementations`], listing all of them, when any is missing.
+//! It then ticks until the run ends, and returns a [`RunSummary`]:
+//! - BT and HFSM: [`Outcome::Success`] once the root returns Success with no scripted
+//!   disturbance still pending ([`World::disturbances_pending`]); they keep ticking after
+//!   Success until then, and react to what the world does;
+//! - FSM and seq-FSM: [`Outcome::Success`] when the SUCCESS state is reached (the FSM ends and
+//!   reacts to nothing after); the seq-FSM ends with [`Outcome::Failure`] at the first failure;
+//! - any target: [`Outcome::TickLimit`] after [`RunConfig::max_ticks`], and
+//!   [`Outcome::Chattering`] when two actions keep preempting each other
+//!   ([`ChatterLimit`]); the reason names both actions.
+//!
+//! `summary.goal_holds` says whether every goal of the task holds in the world at the end, and
+//! [`RunSummary::is_success`] combines both (what `policyc run` exits 0 for).
+//!
+//! For benchmarks and live displays, [`Session`] runs one tick at a time.
+//!
+//! Within a tick: condition changes are traced, the executor runs (starting, polling and
+//! cancelling skills through the engine's single slot: a skill is always cancelled before
+//! another starts, so two skills never run at once), the end conditions are checked, then the
+//! world advances one tick. The same policy, world, scenario and seed give a byte-identical
+//! trace.
 
+pub mod chatter;
+mod engine;
+mod exec;
 pub mod skill;
+pub mod symbolic;
+pub mod trace;
+
+use policyc_ir::bt::Bt;
+use policyc_ir::fsm::{Fsm, FsmFlavor};
+use policyc_ir::hfsm::Hfsm;
+use policyc_ir::model::{GroundAtom, Model};
+
+pub use chatter::ChatterLimit;
+pub use engine::{MissingImplementations, RunConfig};
+pub use skill::{ConditionFn, Skill, Status, World};
+pub use symbolic::{Scenario, ScenarioError, SymbolicWorld};
+pub use trace::{JsonlTrace, MemoryTrace, NoTrace, Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
+
+use engine::{CancelReason, Catalog, Engine};
+use exec::bt::{BtExecutor, FlatBt};
+use exec::fsm::{FsmExecutor, FsmTick};
+use exec::hfsm::HfsmExecutor;
+
+/// A compiled policy in one of the targets. The FSM variant covers both `fsm` and `seq-fsm`:
+/// the two differ only in their states and transitions ([`Fsm::flavor`]), which the one FSM
+/// executor follows.
+#[derive(Clone, Copy, Debug)]
+pub enum Policy<'a> {
+    Bt(&'a Bt),
+    Fsm(&'a Fsm),
+    Hfsm(&'a Hfsm),
+}
+
+impl Policy<'_> {
+    /// `bt`, `fsm`, `seq-fsm` or `hfsm`: the `--target` name.
+    pub fn target_name(&self) -> &'static str {
+        match self {
+            Policy::Bt(_) => "bt",
+            Policy::Fsm(fsm) if fsm.flavor == FsmFlavor::Sequential => "seq-fsm",
+            Policy::Fsm(_) => "fsm",
+            Policy::Hfsm(_) => "hfsm",
+        }
+    }
+
+    pub fn task_name(&self) -> &str {
+        match self {
+            Policy::Bt(bt) => &bt.task,
+            Policy::Fsm(fsm) => &fsm.task,
+            Policy::Hfsm(hfsm) => &hfsm.task,
+        }
+    }
+}
+
+enum Executor {
+    Bt(BtExecutor),
+    Fsm(FsmExecutor),
+    Hfsm(HfsmExecutor),
+}
+
+/// What one [`Session::step`] led to.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Step {
+    /// The run goes on; the policy returned this status on the tick.
+    Continue(Status),
+    /// The run is over (the summary is also the trace's last event).
+    Ended(RunSummary),
+}
+
+/// A policy bound to a world, run one tick at a time. [`run`] is the usual entry point.
+pub struct Session<W: World> {
+    engine: Engine<W>,
+    executor: Executor,
+    target: &'static str,
+    task: String,
+    max_ticks: u64,
+    ended: bool,
+}
+
+impl<W: World> Session<W> {
+    /// Bind `policy` to `world` (see [`run`]); nothing runs yet.
+    pub fn new(
+        policy: &Policy<'_>,
+        model: &Model,
+        world: &W,
+        config: &RunConfig,
+    ) -> Result<Self, MissingImplementations> {
+        let mut catalog = Catalog::default();
+        let executor = match policy {
+            Policy::Bt(bt) => Executor::Bt(BtExecutor::new(FlatBt::new(bt, &mut catalog))),
+            Policy::Fsm(fsm) => Executor::Fsm(FsmExecutor::new(fsm, model, &mut catalog)),
+            Policy::Hfsm(hfsm) => Executor::Hfsm(HfsmExecutor::new(hfsm, &mut catalog)),
+        };
+        let goals = goal_atoms(policy, model);
+        let engine = Engine::bind(model, catalog, &goals, world, config)?;
+        Ok(Session {
+            engine,
+            executor,
+            target: policy.target_name(),
+            task: policy.task_name().to_string(),
+            max_ticks: config.max_ticks,
+            ended: false,
+        })
+    }
+
+    /// Ticks executed so far.
+    pub fn ticks(&self) -> u64 {
+        self.engine.tick
+    }
+
+    /// BT nodes, FSM states or HFSM containers of the policy.
+    pub fn size(&self) -> usize {
+        match &self.executor {
+            Executor::Bt(bt) => bt.node_count(),
+            Executor::Fsm(fsm) => fsm.state_count(),
+            Executor::Hfsm(hfsm) => hfsm.container_count(),
+        }
+    }
+
+    /// BT only: nodes visited by the last tick (benchmarks divide by it).
+    pub fn last_visited(&self) -> u64 {
+        match &self.executor {
+            Executor::Bt(bt) => bt.visited,
+            _ => 0,
+        }
+    }
+
+    /// Execute one tick, then advance the world (unless the run ended on this tick).
+    pub fn step(&mut self, world: &mut W, trace: &mut dyn TraceSink) -> Step {
+        if self.ended {
+            let summary =
+                self.engine.summary(world, self.target, Outcome::Failure, "the run has ended".to_string());
+            return Step::Ended(summary);
+        }
+        if self.engine.tick == 0 && trace.enabled() {
+            trace.record(&TraceEvent::Begin {
+                target: std::borrow::Cow::Borrowed(self.target),
+                task: std::borrow::Cow::Borrowed(&self.task),
+            });
+        }
+        self.engine.begin_tick(world, trace);
+        let (status, executor_end) = match &mut self.executor {
+            Executor::Bt(bt) => (bt.tick(&mut self.engine, world, trace), None),
+            Executor::Hfsm(hfsm) => (hfsm.tick(&mut self.engine, world, trace), None),
+            Executor::Fsm(fsm) => match fsm.tick(&mut self.engine, world, trace) {
+                FsmTick::Running => (Status::Running, None),
+                FsmTick::Ended(outcome, reason) => {
+                    let status = if outcome == Outcome::Success { Status::Success } else { Status::Failure };
+                    (status, Some((outcome, reason)))
+                }
+            },
+        };
+        let executed = self.engine.tick + 1;
+
+        let tree_like = !matches!(self.executor, Executor::Fsm(_));
+        let end = if let Some((outcome, reason)) = self.engine.stop_request().cloned() {
+            Some((outcome, reason))
+        } else if executor_end.is_some() {
+            executor_end
+        } else if tree_like
+            && status == Status::Success
+            && self.engine.running().is_none()
+            && !world.disturbances_pending()
+        {
+            Some((Outcome::Success, "the root returned Success: every goal holds".to_string()))
+        } else if executed >= self.max_ticks {
+            Some((
+                Outcome::TickLimit,
+                format!("the tick limit ({}) was reached before the goal", self.max_ticks),
+            ))
+        } else {
+            None
+        };
+
+        match end {
+            None => {
+                self.engine.tick = executed;
+                world.advance();
+                Step::Continue(status)
+            }
+            Some((outcome, reason)) => {
+                self.ended = true;
+                self.engine.cancel_running(world, trace, CancelReason::RunEnded);
+                self.engine.tick = executed;
+                let summary = self.engine.summary(world, self.target, outcome, reason);
+                if trace.enabled() {
+                    trace.record(&TraceEvent::End { summary: std::borrow::Cow::Borrowed(&summary) });
+                }
+                Step::Ended(summary)
+            }
+        }
+    }
+}
+
+/// Run `policy` on `world` until it ends (see the crate documentation for when), recording
+/// events into `trace`. Fails before the first tick when the world lacks an implementation of
+/// a skill or condition the policy uses, listing every one.
+pub fn run<W: World>(
+    policy: &Policy<'_>,
+    model: &Model,
+    world: &mut W,
+    config: &RunConfig,
+    trace: &mut dyn TraceSink,
+) -> Result<RunSummary, MissingImplementations> {
+    let mut session = Session::new(policy, model, world, config)?;
+    // `step` ends the run at `max_ticks`; the extra bound only guards against a bug there.
+    for _ in 0..=config.max_ticks {
+        if let Step::Ended(summary) = session.step(world, trace) {
+            return Ok(summary);
+        }
+    }
+    let summary = session.engine.summary(world, session.target, Outcome::TickLimit, "tick limit".to_string());
+    Ok(summary)
+}
+
+/// The task's goals, whose truth at the end is `RunSummary::goal_holds`.
+fn goal_atoms(policy: &Policy<'_>, model: &Model) -> Vec<GroundAtom> {
+    if let Some(task) = model.maybe_task(policy.task_name()) {
+        return task.goals.iter().map(|goal| goal.atom.clone()).collect();
+    }
+    match policy {
+        Policy::Bt(bt) => bt.goals.iter().map(|goal| goal.atom.clone()).collect(),
+        _ => Vec::new(),
+    }
+}

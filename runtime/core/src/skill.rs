@@ -40,4 +40,10 @@ pub trait World {
     fn advance(&mut self);
     /// Current world time in seconds (symbolic worlds: ticks).
     fn time(&self) -> f64;
+    /// Whether scripted disturbances are still to come. A BT (or HFSM) whose goal holds keeps
+    /// ticking while this is true, so the run shows how it reacts to them (the cube moved back
+    /// after the task is done); when it is false the run ends with success. Default: none.
+    fn disturbances_pending(&self) -> bool {
+        false
+    }
 }

@@ -1,1 +1,330 @@
 //! Emitters of the BT target: text (py_trees-like), Graphviz dot, JSON, BehaviorTree.CPP v4 XML.
+//!
+//! Every emitter walks the tree with an explicit stack (no recursion, so a deep tree cannot
+//! overflow the stack) and visits nodes in pre-order, children in order, so output is stable.
+//!
+//! # `text`
+//! One node per line, four spaces of indentation per depth, nothing else:
+//! `[-] Sequence`, `[o] Fallback`, `? RobotAt(cube)` (condition), `! MoveTo(cube)` (action).
+//!
+//! # `dot`
+//! A Graphviz `digraph` named after the task; node `nI` is BT node I. Shapes by kind:
+//! Sequence `box` ("→ Sequence"), Fallback `octagon` ("? Fallback"), Condition `ellipse`,
+//! Action `box` with rounded corners, filled. Labels are escaped for dot strings.
+//!
+//! # `json`
+//! One object (schema `policyc-bt/1`), keys always in this order:
+//! ```text
+//! {
+//!   "schema": "policyc-bt/1",
+//!   "task": "Fetch",                       // task name
+//!   "root": 0,                             // id of the root node
+//!   "goals": [                             // the task's goals, in priority order
+//!     { "kind": "goal" | "always",
+//!       "name": "ObjectAt", "args": ["cube", "delivery"],   // the ground goal atom
+//!       "subtree": 0,                      // id of the node that achieves it
+//!       "span": { "file": 0, "start": 105, "end": 134 } }   // the goal line in the source
+//!   ],
+//!   "nodes": [                             // every node, in pre-order; "id" = index
+//!     { "id": 0,
+//!       "kind": "Sequence" | "Fallback" | "Condition" | "Action",
+//!       "name": "ObjectAt", "args": ["cube", "delivery"],   // Condition and Action only:
+//!                                          //   condition / skill name and entity arguments
+//!       "parent": null | 3,                // id of the parent node
+//!       "children": [1, 2],                // ids of the children, in tick order
+//!       "span": { "file": 0, "start": 110, "end": 134 } }   // byte span of the declaration
+//!   ]                                      //   that produced the node (see `bt::BtNode::span`)
+//! }
+//! ```
+//! `file` is the [`policyc_syntax::FileId`] index of the compilation's source map.
+//!
+//! # `btcpp`
+//! BehaviorTree.CPP v4 XML: `<root BTCPP_format="4" main_tree_to_execute="Task">`, one
+//! `<BehaviorTree ID="…">` per task, `ReactiveSequence` / `ReactiveFallback` for the
+//! memoryless composites, each condition and action as a node named by its ID whose attributes
+//! are its parameters by name (`<RobotAt target="cube"/>`), and a `<TreeNodesModel>` that
+//! declares every Action and Condition ID used, with one `<input_port>` per parameter, so
+//! BT.CPP can load the file once the IDs are registered and Groot2 can open it.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use crate::bt::{Bt, NodeId, NodeKind};
+use crate::model::{EntityId, Model};
+
+/// Pre-order walk with depths, by explicit stack.
+fn walk(bt: &Bt) -> Vec<(NodeId, usize)> {
+    let mut out = Vec::with_capacity(bt.len());
+    if bt.is_empty() {
+        return out;
+    }
+    let mut stack = vec![(Bt::ROOT, 0usize)];
+    while let Some((id, depth)) = stack.pop() {
+        out.push((id, depth));
+        for &child in bt.node(id).children.iter().rev() {
+            stack.push((child, depth + 1));
+        }
+    }
+    out
+}
+
+/// The py_trees-like outline: one node per line.
+pub fn text(model: &Model, bt: &Bt) -> String {
+    let mut out = String::with_capacity(bt.len() * 24);
+    for (id, depth) in walk(bt) {
+        for _ in 0..depth {
+            out.push_str("    ");
+        }
+        match &bt.node(id).kind {
+            NodeKind::Sequence => out.push_str("[-] Sequence"),
+            NodeKind::Fallback => out.push_str("[o] Fallback"),
+            NodeKind::Condition(atom) => {
+                out.push_str("? ");
+                out.push_str(&model.atom_name(atom));
+            }
+            NodeKind::Action(action) => {
+                out.push_str("! ");
+                out.push_str(&model.action_name(action));
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Escape for a double-quoted dot string.
+fn dot_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\r' => {}
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// Graphviz: nodes shaped by kind, edges parent → child in tick order.
+pub fn dot(model: &Model, bt: &Bt) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "digraph \"{}\" {{", dot_escape(&bt.task));
+    out.push_str("    graph [ordering=out];\n    node [fontname=\"Helvetica\"];\n");
+    let order = walk(bt);
+    for &(id, _) in &order {
+        let node = bt.node(id);
+        let (label, attributes) = match &node.kind {
+            NodeKind::Sequence => ("→ Sequence".to_string(), "shape=box"),
+            NodeKind::Fallback => ("? Fallback".to_string(), "shape=octagon"),
+            NodeKind::Condition(atom) => (model.atom_name(atom), "shape=ellipse"),
+            NodeKind::Action(action) => (model.action_name(action), "shape=box, style=\"rounded,filled\", fillcolor=\"#dde8f7\""),
+        };
+        let _ = writeln!(out, "    n{} [label=\"{}\", {attributes}];", id.0, dot_escape(&label));
+    }
+    for &(id, _) in &order {
+        for child in &bt.node(id).children {
+            let _ = writeln!(out, "    n{} -> n{};", id.0, child.0);
+        }
+    }
+    out.push_str("}\n");
+    out
+}
+
+/// Append `text` as a JSON string literal.
+fn json_string(out: &mut String, text: &str) {
+    out.push('"');
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if (c as u32) < 0x20 => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+}
+
+fn json_name_args(out: &mut String, model: &Model, name: &str, args: &[EntityId]) {
+    out.push_str("\"name\": ");
+    json_string(out, name);
+    out.push_str(", \"args\": [");
+    for (i, &arg) in args.iter().enumerate() {
+        if i > 0 {
+            out.push_str(", ");
+        }
+        json_string(out, &model.entity(arg).name);
+    }
+    out.push_str("], ");
+}
+
+fn json_span(out: &mut String, span: policyc_syntax::Span) {
+    let _ = write!(out, "\"span\": {{\"file\": {}, \"start\": {}, \"end\": {}}}", span.file.0, span.start, span.end);
+}
+
+/// The documented JSON schema `policyc-bt/1` (see the module documentation).
+pub fn json(model: &Model, bt: &Bt) -> String {
+    let mut out = String::with_capacity(bt.len() * 120 + 256);
+    out.push_str("{\n  \"schema\": \"policyc-bt/1\",\n  \"task\": ");
+    json_string(&mut out, &bt.task);
+    out.push_str(",\n  \"root\": 0,\n  \"goals\": [");
+    for (i, goal) in bt.goals.iter().enumerate() {
+        out.push_str(if i == 0 { "\n    {" } else { ",\n    {" });
+        let kind = match goal.kind {
+            crate::model::GoalKind::Always => "always",
+            crate::model::GoalKind::Achieve => "goal",
+        };
+        let _ = write!(out, "\"kind\": \"{kind}\", ");
+        json_name_args(&mut out, model, &model.condition(goal.atom.condition).name, &goal.atom.args);
+        let _ = write!(out, "\"subtree\": {}, ", goal.subtree.0);
+        json_span(&mut out, goal.span);
+        out.push('}');
+    }
+    out.push_str(if bt.goals.is_empty() { "],\n  \"nodes\": [" } else { "\n  ],\n  \"nodes\": [" });
+    for (i, node) in bt.nodes.iter().enumerate() {
+        out.push_str(if i == 0 { "\n    {" } else { ",\n    {" });
+        let _ = write!(out, "\"id\": {i}, \"kind\": \"{}\", ", node.kind.kind_name());
+        match &node.kind {
+            NodeKind::Condition(atom) => {
+                json_name_args(&mut out, model, &model.condition(atom.condition).name, &atom.args)
+            }
+            NodeKind::Action(action) => json_name_args(&mut out, model, &model.skill(action.skill).name, &action.args),
+            NodeKind::Sequence | NodeKind::Fallback => {}
+        }
+        match node.parent {
+            Some(parent) => {
+                let _ = write!(out, "\"parent\": {}, ", parent.0);
+            }
+            None => out.push_str("\"parent\": null, "),
+        }
+        out.push_str("\"children\": [");
+        for (j, child) in node.children.iter().enumerate() {
+            if j > 0 {
+                out.push_str(", ");
+            }
+            let _ = write!(out, "{}", child.0);
+        }
+        out.push_str("], ");
+        json_span(&mut out, node.span);
+        out.push('}');
+    }
+    out.push_str(if bt.nodes.is_empty() { "]\n}\n" } else { "\n  ]\n}\n" });
+    out
+}
+
+/// Escape for an XML attribute value or text.
+fn xml_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A leaf as a BT.CPP node: `<RobotAt target="cube"/>`.
+fn btcpp_leaf(model: &Model, kind: &NodeKind) -> Option<String> {
+    let (name, params, args) = match kind {
+        NodeKind::Condition(atom) => {
+            let condition = model.condition(atom.condition);
+            (&condition.name, &condition.params, &atom.args)
+        }
+        NodeKind::Action(action) => {
+            let skill = model.skill(action.skill);
+            (&skill.name, &skill.params, &action.args)
+        }
+        NodeKind::Sequence | NodeKind::Fallback => return None,
+    };
+    let mut out = format!("<{}", xml_escape(name));
+    for (param, &arg) in params.iter().zip(args) {
+        let _ = write!(out, " {}=\"{}\"", xml_escape(&param.name), xml_escape(&model.entity(arg).name));
+    }
+    out.push_str("/>");
+    Some(out)
+}
+
+/// BehaviorTree.CPP v4 XML with one `<BehaviorTree>` per tree and a `<TreeNodesModel>`.
+pub fn btcpp(model: &Model, bts: &[&Bt], main_tree: &str) -> String {
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let _ = writeln!(out, "<root BTCPP_format=\"4\" main_tree_to_execute=\"{}\">", xml_escape(main_tree));
+    // (is condition, name) → ports, so the model lists Actions then Conditions, each sorted.
+    let mut used: BTreeMap<(bool, String), Vec<String>> = BTreeMap::new();
+    for bt in bts {
+        let _ = writeln!(out, "    <BehaviorTree ID=\"{}\">", xml_escape(&bt.task));
+        // Events: Some(node) opens (or writes a leaf), None closes the innermost composite.
+        let mut open: Vec<&'static str> = Vec::new();
+        let mut stack: Vec<Option<NodeId>> = if bt.is_empty() { Vec::new() } else { vec![Some(Bt::ROOT)] };
+        while let Some(event) = stack.pop() {
+            let depth = open.len() + 2;
+            let indent = "    ".repeat(depth);
+            let Some(id) = event else {
+                let tag = open.pop().unwrap_or("ReactiveSequence");
+                let _ = writeln!(out, "{}</{tag}>", "    ".repeat(open.len() + 2));
+                continue;
+            };
+            let node = bt.node(id);
+            match &node.kind {
+                NodeKind::Sequence | NodeKind::Fallback => {
+                    let tag = if node.kind == NodeKind::Sequence { "ReactiveSequence" } else { "ReactiveFallback" };
+                    let _ = writeln!(out, "{indent}<{tag}>");
+                    if node.children.is_empty() {
+                        // BT.CPP rejects a control node without children; an empty Sequence succeeds.
+                        let _ = writeln!(out, "{indent}    <AlwaysSuccess/>");
+                    }
+                    open.push(tag);
+                    stack.push(None);
+                    for &child in node.children.iter().rev() {
+                        stack.push(Some(child));
+                    }
+                }
+                kind => {
+                    if let Some(leaf) = btcpp_leaf(model, kind) {
+                        let _ = writeln!(out, "{indent}{leaf}");
+                    }
+                    let (is_condition, name, params) = match kind {
+                        NodeKind::Condition(atom) => {
+                            let c = model.condition(atom.condition);
+                            (true, &c.name, &c.params)
+                        }
+                        NodeKind::Action(action) => {
+                            let s = model.skill(action.skill);
+                            (false, &s.name, &s.params)
+                        }
+                        NodeKind::Sequence | NodeKind::Fallback => continue,
+                    };
+                    used.entry((is_condition, name.clone()))
+                        .or_insert_with(|| params.iter().map(|p| p.name.clone()).collect());
+                }
+            }
+        }
+        out.push_str("    </BehaviorTree>\n");
+    }
+    out.push_str("    <TreeNodesModel>\n");
+    for ((is_condition, name), ports) in &used {
+        let tag = if *is_condition { "Condition" } else { "Action" };
+        if ports.is_empty() {
+            let _ = writeln!(out, "        <{tag} ID=\"{}\"/>", xml_escape(name));
+            continue;
+        }
+        let _ = writeln!(out, "        <{tag} ID=\"{}\">", xml_escape(name));
+        for port in ports {
+            let _ = writeln!(out, "            <input_port name=\"{}\" type=\"std::string\"/>", xml_escape(port));
+        }
+        let _ = writeln!(out, "        </{tag}>");
+    }
+    out.push_str("    </TreeNodesModel>\n</root>\n");
+    out
+}

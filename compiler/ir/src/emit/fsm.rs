@@ -1,1 +1,585 @@
 //! Emitters of the FSM, seq-FSM and HFSM targets: transition table, Graphviz dot, JSON, W3C SCXML.
+//!
+//! * `text`: a readable transition table, one block per state, transitions in check order.
+//! * `dot`: transitions coloured as in the paper — Running yellow, Success green, Failure red;
+//!   guarded transitions (SELECTOR choices, preemptions) black/blue with the guard as label.
+//! * `json`: stable order (states and transitions as stored). FSM schema:
+//!   `{"target": "fsm"|"seq-fsm", "task", "initial", "plan": {"steps": [action names], "end":
+//!   "success"|"failure"|"repeats"|"bounded"}, "states": [{"name", "kind":
+//!   "step"|"alternative"|"connected"|"selector"|"success", "action"?, "goal"?, "priority"?,
+//!   "primary"?, "recovery"?: true, "bt_node", "span": {"file","start","end"}}], "transitions": [{"source",
+//!   "target", "event": "running"|"success"|"failure"} or {"source", "target", "guard", "role":
+//!   "select"|"done"|"preempt"}, each with "bt_node"]}`. HFSM schema: `{"target": "hfsm",
+//!   "task", "containers": [{"id", "name", "kind": "sequence"|"fallback"|"condition"|"action",
+//!   "atom"?, "action"?, "children": [ids], "wiring": [{"child", "outcome", "to": {"child": i}
+//!   | {"exit": outcome}}], "bt_node", "span"}], "flat": {"vertices", "edges"}}`.
+//! * `scxml`: W3C SCXML 1.0 (`xmlns="http://www.w3.org/2005/07/scxml" version="1.0"`,
+//!   ECMAScript data model). A `<state>` per state; a skill is an `<invoke type="policyc:skill"
+//!   src="MoveTo(cube)">` that reports the events `running`, `success`, `failure`; guards are
+//!   eventless `<transition cond="…" target="…">` listed before the event transitions (SCXML
+//!   takes the first enabled transition in document order, which is the preemption priority);
+//!   a Running self-loop is a targetless transition (it must not restart the skill);
+//!   `<final id="SUCCESS">`. The HFSM nests one `<state>` per container, each with
+//!   `<final>` children for its three outcomes that `<raise>` the outcome to the parent.
+//!
+//! State ids in SCXML are XML IDs, so names are sanitised (`MoveTo(cube)` → `MoveTo_cube`) and
+//! the readable name is kept in a comment.
+
+use std::collections::HashMap;
+use std::fmt::Write;
+
+use serde_json::{json, Value};
+
+use crate::fsm::{Fsm, FsmFlavor, GuardRole, GuardSyntax, Outcome, PlanEnd, StateKind, Trigger};
+use crate::hfsm::{ContainerKind, FlatEdgeKind, FlatVertex, Hfsm, WireTarget};
+use crate::model::Model;
+
+fn flavor_name(fsm: &Fsm) -> &'static str {
+    match fsm.flavor {
+        FsmFlavor::FaultTolerant => "fsm",
+        FsmFlavor::Sequential => "seq-fsm",
+    }
+}
+
+fn plan_end_name(end: PlanEnd) -> &'static str {
+    match end {
+        PlanEnd::Success => "success",
+        PlanEnd::Failure => "failure",
+        PlanEnd::Repeats => "repeats",
+        PlanEnd::Bounded => "bounded",
+    }
+}
+
+/// What a transition says in the text table: `success`, `when <guard>`, `preempt when <guard>`.
+fn trigger_text(fsm: &Fsm, model: &Model, trigger: &Trigger) -> String {
+    match trigger {
+        Trigger::Outcome(outcome) => outcome.name().to_string(),
+        Trigger::Guard { guard, role } => {
+            let text = fsm.guards.display(*guard, model, GuardSyntax::Words);
+            match role {
+                GuardRole::Preempt => format!("preempt when {text}"),
+                GuardRole::Select | GuardRole::Done => format!("when {text}"),
+            }
+        }
+    }
+}
+
+fn state_description(fsm: &Fsm, model: &Model, kind: &StateKind) -> String {
+    match kind {
+        StateKind::Step { index, .. } if *index >= fsm.plan.steps.len() => {
+            "recovery step: the nominal plan never reaches it".to_string()
+        }
+        StateKind::Step { index, .. } => format!("step {}", index + 1),
+        StateKind::Alternative { primary, .. } => format!("alternative to {}", fsm.state(*primary).name),
+        StateKind::Connected { goal, priority, .. } => {
+            format!("connected: always {}, priority {}", model.atom_name(goal), priority + 1)
+        }
+        StateKind::Selector => "selector".to_string(),
+        StateKind::Success => "final".to_string(),
+    }
+}
+
+/// A readable transition table.
+pub fn fsm_text(fsm: &Fsm, model: &Model) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} {}: {} states, {} transitions, initial {}",
+        flavor_name(fsm),
+        fsm.task,
+        fsm.states.len(),
+        fsm.transitions.len(),
+        fsm.state(fsm.initial).name
+    );
+    for id in fsm.state_ids() {
+        let state = fsm.state(id);
+        let _ = writeln!(out, "\nstate {} ({})", state.name, state_description(fsm, model, &state.kind));
+        for transition in fsm.outgoing(id) {
+            let _ = writeln!(
+                out,
+                "  {} -> {}",
+                trigger_text(fsm, model, &transition.trigger),
+                fsm.state(transition.target).name
+            );
+        }
+    }
+    if fsm.plan.end != PlanEnd::Success {
+        let _ = writeln!(out, "\nnote: the nominal plan ends with `{}`", plan_end_name(fsm.plan.end));
+    }
+    out
+}
+
+/// Escape a string for a double-quoted dot id or label.
+fn dot_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+fn outcome_colour(outcome: Outcome) -> &'static str {
+    match outcome {
+        Outcome::Running => "gold",
+        Outcome::Success => "forestgreen",
+        Outcome::Failure => "red",
+    }
+}
+
+/// Graphviz dot, every transition drawn (not merged), coloured by outcome.
+pub fn fsm_dot(fsm: &Fsm, model: &Model) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "digraph \"{}\" {{", dot_escape(&format!("{} {}", flavor_name(fsm), fsm.task)));
+    let _ = writeln!(out, "  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];");
+    for id in fsm.state_ids() {
+        let state = fsm.state(id);
+        let shape = match state.kind {
+            StateKind::Success => "doublecircle",
+            StateKind::Selector => "diamond",
+            StateKind::Connected { .. } => "box, style=\"rounded,bold\"",
+            StateKind::Alternative { .. } => "box, style=\"rounded,dashed\"",
+            StateKind::Step { .. } => "box, style=rounded",
+        };
+        let _ = writeln!(out, "  \"{}\" [shape={shape}];", dot_escape(&state.name));
+    }
+    for transition in &fsm.transitions {
+        let source = dot_escape(&fsm.state(transition.source).name);
+        let target = dot_escape(&fsm.state(transition.target).name);
+        let attributes = match transition.trigger {
+            Trigger::Outcome(outcome) => format!("color={}, label=\"{}\"", outcome_colour(outcome), outcome.name()),
+            Trigger::Guard { guard, role } => {
+                let text = dot_escape(&fsm.guards.display(guard, model, GuardSyntax::Words));
+                let colour = if role == GuardRole::Preempt { "blue" } else { "black" };
+                format!("color={colour}, style=dashed, label=\"{text}\"")
+            }
+        };
+        let _ = writeln!(out, "  \"{source}\" -> \"{target}\" [{attributes}];");
+    }
+    out.push_str("}\n");
+    out
+}
+
+fn span_json(span: policyc_syntax::Span) -> Value {
+    json!({"file": span.file.0, "start": span.start, "end": span.end})
+}
+
+/// The FSM as JSON (schema in the module documentation).
+pub fn fsm_json(fsm: &Fsm, model: &Model) -> Value {
+    let states: Vec<Value> = fsm
+        .state_ids()
+        .map(|id| {
+            let state = fsm.state(id);
+            let mut entry = json!({
+                "name": state.name,
+                "kind": state.kind.kind_name().to_lowercase(),
+                "bt_node": state.bt_node.0,
+                "span": span_json(state.span),
+            });
+            if let Some(action) = state.kind.action() {
+                entry["action"] = json!(model.action_name(action));
+            }
+            match &state.kind {
+                StateKind::Connected { goal, priority, .. } => {
+                    entry["goal"] = json!(model.atom_name(goal));
+                    entry["priority"] = json!(priority + 1);
+                }
+                StateKind::Alternative { primary, .. } => entry["primary"] = json!(fsm.state(*primary).name),
+                StateKind::Step { index, .. } if *index >= fsm.plan.steps.len() => entry["recovery"] = json!(true),
+                _ => {}
+            }
+            entry
+        })
+        .collect();
+    let transitions: Vec<Value> = fsm
+        .transitions
+        .iter()
+        .map(|t| {
+            let mut entry = json!({
+                "source": fsm.state(t.source).name,
+                "target": fsm.state(t.target).name,
+                "bt_node": t.bt_node.0,
+            });
+            match t.trigger {
+                Trigger::Outcome(outcome) => entry["event"] = json!(outcome.name()),
+                Trigger::Guard { guard, role } => {
+                    entry["guard"] = json!(fsm.guards.display(guard, model, GuardSyntax::Words));
+                    entry["role"] = json!(serde_json::to_value(role).unwrap_or(Value::Null));
+                }
+            }
+            entry
+        })
+        .collect();
+    let steps: Vec<String> = fsm
+        .states
+        .iter()
+        .filter_map(|s| match &s.kind {
+            StateKind::Step { action, index } if *index < fsm.plan.steps.len() => Some(model.action_name(action)),
+            _ => None,
+        })
+        .collect();
+    json!({
+        "target": flavor_name(fsm),
+        "task": fsm.task,
+        "initial": fsm.state(fsm.initial).name,
+        "plan": {"steps": steps, "end": plan_end_name(fsm.plan.end)},
+        "states": states,
+        "transitions": transitions,
+    })
+}
+
+/// Escape text for an XML attribute value or text node.
+fn xml_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// Text safe inside an XML comment (no `--`).
+fn comment_text(text: &str) -> String {
+    text.replace("--", "- -")
+}
+
+/// Unique XML IDs (NCName) for readable names: `MoveTo(cube, delivery)#2` → `MoveTo_cube_delivery_2`.
+struct XmlIds {
+    used: HashMap<String, usize>,
+}
+
+impl XmlIds {
+    fn new() -> XmlIds {
+        XmlIds { used: HashMap::new() }
+    }
+
+    fn make(&mut self, name: &str) -> String {
+        let mut id = String::new();
+        for c in name.chars() {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.' {
+                id.push(c);
+            } else if !id.ends_with('_') {
+                id.push('_');
+            }
+        }
+        let mut id = id.trim_end_matches('_').to_string();
+        if id.is_empty() || !id.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+            id.insert(0, '_');
+        }
+        let count = self.used.entry(id.clone()).or_insert(0);
+        *count += 1;
+        if *count > 1 {
+            id = format!("{id}_{count}");
+        }
+        id
+    }
+}
+
+/// W3C SCXML 1.0 of an FSM.
+pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
+    let mut ids = XmlIds::new();
+    let state_ids: Vec<String> = fsm.states.iter().map(|s| ids.make(&s.name)).collect();
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let _ = writeln!(
+        out,
+        "<scxml xmlns=\"http://www.w3.org/2005/07/scxml\" version=\"1.0\" datamodel=\"ecmascript\" name=\"{}\" initial=\"{}\">",
+        xml_escape(&fsm.task),
+        state_ids[fsm.initial.index()]
+    );
+    for id in fsm.state_ids() {
+        let state = fsm.state(id);
+        let xml_id = &state_ids[id.index()];
+        if state.kind == StateKind::Success {
+            let _ = writeln!(out, "  <final id=\"{xml_id}\"/>");
+            continue;
+        }
+        let _ = writeln!(out, "  <!-- {} ({}) -->", comment_text(&state.name), comment_text(&state_description(fsm, model, &state.kind)));
+        let _ = writeln!(out, "  <state id=\"{xml_id}\">");
+        if let Some(action) = state.kind.action() {
+            let _ = writeln!(
+                out,
+                "    <invoke type=\"policyc:skill\" src=\"{}\"/>",
+                xml_escape(&model.action_name(action))
+            );
+        }
+        // Guards first (document order is priority order), then the skill's events.
+        let outgoing: Vec<_> = fsm.outgoing(id).collect();
+        for transition in outgoing.iter().filter(|t| matches!(t.trigger, Trigger::Guard { .. })) {
+            if let Trigger::Guard { guard, .. } = transition.trigger {
+                let cond = fsm.guards.display(guard, model, GuardSyntax::Ecmascript);
+                let _ = writeln!(
+                    out,
+                    "    <transition cond=\"{}\" target=\"{}\"/>",
+                    xml_escape(&cond),
+                    state_ids[transition.target.index()]
+                );
+            }
+        }
+        for transition in outgoing.iter().filter(|t| matches!(t.trigger, Trigger::Outcome(_))) {
+            if let Trigger::Outcome(outcome) = transition.trigger {
+                if transition.target == id {
+                    // Running: stay, keep the skill running (a targeted self-loop would re-enter).
+                    let _ = writeln!(out, "    <transition event=\"{}\"/>", outcome.name());
+                } else {
+                    let _ = writeln!(
+                        out,
+                        "    <transition event=\"{}\" target=\"{}\"/>",
+                        outcome.name(),
+                        state_ids[transition.target.index()]
+                    );
+                }
+            }
+        }
+        out.push_str("  </state>\n");
+    }
+    out.push_str("</scxml>\n");
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// HFSM.
+
+/// The container tree, indented, with each control container's wiring.
+pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
+    let graph = &hfsm.flat.graph;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "hfsm {}: {} containers; flattened graph {} vertices, {} edges",
+        hfsm.task,
+        hfsm.containers.len(),
+        graph.node_count(),
+        graph.edge_count()
+    );
+    // Pre-order with depth (iterative).
+    let mut stack = vec![(crate::hfsm::Hfsm::ROOT, 0usize)];
+    while let Some((id, depth)) = stack.pop() {
+        let Some(container) = hfsm.containers.get(id.index()) else { continue };
+        let indent = "  ".repeat(depth);
+        let _ = writeln!(out, "{indent}{} [{}]", container.name, hfsm.container_label(model, id));
+        for wire in &container.wiring {
+            let child = container.children.get(wire.child).map_or("?", |c| hfsm.container(*c).name.as_str());
+            let target = match wire.target {
+                WireTarget::Child(next) => container.children.get(next).map_or("?".to_string(), |c| hfsm.container(*c).name.clone()),
+                WireTarget::Exit(outcome) => format!("{} of {}", outcome.name().to_uppercase(), container.name),
+            };
+            let _ = writeln!(out, "{indent}  | {child} {} -> {target}", wire.outcome.name());
+        }
+        for child in container.children.iter().rev() {
+            stack.push((*child, depth + 1));
+        }
+    }
+    out
+}
+
+/// Graphviz dot of the flattened multigraph, outcome edges coloured as in the paper.
+pub fn hfsm_dot(hfsm: &Hfsm, model: &Model) -> String {
+    let graph = &hfsm.flat.graph;
+    let name_of = |vertex: FlatVertex| match vertex {
+        FlatVertex::Container(id) => hfsm.container(id).name.clone(),
+        FlatVertex::RootOutcome(outcome) => outcome.name().to_uppercase(),
+    };
+    let mut out = String::new();
+    let _ = writeln!(out, "digraph \"{}\" {{", dot_escape(&format!("hfsm {}", hfsm.task)));
+    let _ = writeln!(out, "  node [fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];");
+    for vertex in graph.node_indices() {
+        let v = graph[vertex];
+        let shape = match v {
+            FlatVertex::RootOutcome(_) => "doublecircle",
+            FlatVertex::Container(id) if hfsm.container(id).kind.is_leaf() => "box, style=rounded",
+            FlatVertex::Container(_) => "box",
+        };
+        let _ = writeln!(
+            out,
+            "  \"{}\" [shape={shape}, label=\"{}\"];",
+            dot_escape(&name_of(v)),
+            dot_escape(&hfsm.vertex_label(model, v))
+        );
+    }
+    for edge in graph.edge_indices() {
+        let Some((s, t)) = graph.edge_endpoints(edge) else { continue };
+        let attributes = match graph[edge].kind {
+            FlatEdgeKind::Entry => "color=black, style=bold, label=\"entry\"".to_string(),
+            FlatEdgeKind::Outcome(outcome) => format!("color={}, label=\"{}\"", outcome_colour(outcome), outcome.name()),
+        };
+        let _ = writeln!(out, "  \"{}\" -> \"{}\" [{attributes}];", dot_escape(&name_of(graph[s])), dot_escape(&name_of(graph[t])));
+    }
+    out.push_str("}\n");
+    out
+}
+
+/// The HFSM as JSON (schema in the module documentation).
+pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
+    let containers: Vec<Value> = hfsm
+        .containers
+        .iter()
+        .enumerate()
+        .map(|(index, c)| {
+            let mut entry = json!({
+                "id": index,
+                "name": c.name,
+                "kind": c.kind.kind_name().to_lowercase(),
+                "children": c.children.iter().map(|x| x.0).collect::<Vec<_>>(),
+                "wiring": c.wiring.iter().map(|w| json!({
+                    "child": w.child,
+                    "outcome": w.outcome.name(),
+                    "to": match w.target {
+                        WireTarget::Child(next) => json!({"child": next}),
+                        WireTarget::Exit(outcome) => json!({"exit": outcome.name()}),
+                    },
+                })).collect::<Vec<_>>(),
+                "bt_node": c.bt_node.0,
+                "span": span_json(c.span),
+            });
+            match &c.kind {
+                ContainerKind::Condition(atom) => entry["atom"] = json!(model.atom_name(atom)),
+                ContainerKind::Action(action) => entry["action"] = json!(model.action_name(action)),
+                _ => {}
+            }
+            entry
+        })
+        .collect();
+    json!({
+        "target": "hfsm",
+        "task": hfsm.task,
+        "containers": containers,
+        "flat": {"vertices": hfsm.flat.graph.node_count(), "edges": hfsm.flat.graph.edge_count()},
+    })
+}
+
+/// W3C SCXML 1.0 of the HFSM: one nested `<state>` per container.
+pub fn hfsm_scxml(hfsm: &Hfsm, model: &Model) -> String {
+    let mut ids = XmlIds::new();
+    let container_ids: Vec<String> = hfsm.containers.iter().map(|c| ids.make(&c.name)).collect();
+    let outcome_ids: Vec<[String; 3]> = container_ids
+        .iter()
+        .map(|id| Outcome::ALL.map(|o| ids.make(&format!("{id}.{}", o.name()))))
+        .collect();
+    let root_finals = Outcome::ALL.map(|o| ids.make(&o.name().to_uppercase()));
+    let outcome_position = |o: Outcome| Outcome::ALL.iter().position(|&x| x == o).unwrap_or(0);
+
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    if hfsm.containers.is_empty() {
+        let _ = writeln!(
+            out,
+            "<scxml xmlns=\"http://www.w3.org/2005/07/scxml\" version=\"1.0\" datamodel=\"ecmascript\" name=\"{}\">\n  <final id=\"{}\"/>\n</scxml>",
+            xml_escape(&hfsm.task),
+            root_finals[2]
+        );
+        return out;
+    }
+    let _ = writeln!(
+        out,
+        "<scxml xmlns=\"http://www.w3.org/2005/07/scxml\" version=\"1.0\" datamodel=\"ecmascript\" name=\"{}\" initial=\"{}\">",
+        xml_escape(&hfsm.task),
+        container_ids[0]
+    );
+    // Iterative walk: Open(container, depth) writes the start and pushes Close after children.
+    enum Step {
+        Open(usize, usize),
+        Close(usize, usize),
+    }
+    let mut stack = vec![Step::Open(0, 1)];
+    while let Some(step) = stack.pop() {
+        match step {
+            Step::Open(index, depth) => {
+                let container = &hfsm.containers[index];
+                let indent = "  ".repeat(depth);
+                let id = &container_ids[index];
+                let _ = writeln!(out, "{indent}<!-- {} -->", comment_text(&hfsm.container_label(model, crate::hfsm::ContainerId(index as u32))));
+                match &container.kind {
+                    ContainerKind::Sequence | ContainerKind::Fallback if !container.children.is_empty() => {
+                        let first = &container_ids[container.children[0].index()];
+                        let _ = writeln!(out, "{indent}<state id=\"{id}\" initial=\"{first}\">");
+                    }
+                    _ => {
+                        let _ = writeln!(out, "{indent}<state id=\"{id}\">");
+                    }
+                }
+                match &container.kind {
+                    ContainerKind::Condition(atom) => {
+                        let mut guards = crate::fsm::Guards::new();
+                        let guard = guards.atom(atom);
+                        let cond = guards.display(guard, model, GuardSyntax::Ecmascript);
+                        let _ = writeln!(
+                            out,
+                            "{indent}  <onentry><if cond=\"{}\"><raise event=\"success\"/><else/><raise event=\"failure\"/></if></onentry>",
+                            xml_escape(&cond)
+                        );
+                    }
+                    ContainerKind::Action(action) => {
+                        let _ = writeln!(
+                            out,
+                            "{indent}  <invoke type=\"policyc:skill\" src=\"{}\"/>",
+                            xml_escape(&model.action_name(action))
+                        );
+                    }
+                    _ => {}
+                }
+                // How the parent wires this container's outcomes.
+                match container.parent {
+                    None => {
+                        for &outcome in container.kind.outcomes() {
+                            let _ = writeln!(
+                                out,
+                                "{indent}  <transition event=\"{}\" target=\"{}\"/>",
+                                outcome.name(),
+                                root_finals[outcome_position(outcome)]
+                            );
+                        }
+                    }
+                    Some(parent) => {
+                        let parent_container = &hfsm.containers[parent.index()];
+                        let position = parent_container.children.iter().position(|c| c.index() == index).unwrap_or(0);
+                        for &outcome in container.kind.outcomes() {
+                            let target = match parent_container.maybe_wire(position, outcome) {
+                                Some(WireTarget::Child(next)) => {
+                                    container_ids[parent_container.children[next].index()].clone()
+                                }
+                                Some(WireTarget::Exit(exit)) => outcome_ids[parent.index()][outcome_position(exit)].clone(),
+                                None => outcome_ids[parent.index()][outcome_position(outcome)].clone(),
+                            };
+                            let _ = writeln!(out, "{indent}  <transition event=\"{}\" target=\"{target}\"/>", outcome.name());
+                        }
+                    }
+                }
+                stack.push(Step::Close(index, depth));
+                for child in container.children.iter().rev() {
+                    stack.push(Step::Open(child.index(), depth + 1));
+                }
+            }
+            Step::Close(index, depth) => {
+                let container = &hfsm.containers[index];
+                let indent = "  ".repeat(depth);
+                if !container.kind.is_leaf() {
+                    for outcome in Outcome::ALL {
+                        let _ = writeln!(
+                            out,
+                            "{indent}  <final id=\"{}\"><onentry><raise event=\"{}\"/></onentry></final>",
+                            outcome_ids[index][outcome_position(outcome)],
+                            outcome.name()
+                        );
+                    }
+                }
+                let _ = writeln!(out, "{indent}</state>");
+            }
+        }
+    }
+    for (outcome, id) in Outcome::ALL.iter().zip(&root_finals) {
+        let _ = writeln!(out, "  <final id=\"{id}\"/><!-- the root's {} -->", outcome.name());
+    }
+    out.push_str("</scxml>\n");
+    out
+}

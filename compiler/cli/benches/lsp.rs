@@ -1,0 +1,72 @@
+//! Benchmark of the language server's reaction time while typing: from a `didChange` of a
+//! 10,000-line file to the `publishDiagnostics` for that version (goal: at most 50 ms).
+//! It drives the real `policyc lsp` binary over stdio, so JSON encoding, the analysis thread
+//! and the conversion to UTF-16 ranges are all included.
+
+#![allow(clippy::unwrap_used)]
+
+#[path = "../tests/lsp_client/mod.rs"]
+mod lsp_client;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use lsp_client::Client;
+use std::fmt::Write;
+
+const URI: &str = "file:///tmp/policyc-lsp-bench/large.pol";
+
+/// A 10,000-line policy: a domain of 500 types, 3,000 entities, 800 conditions and 800 skills
+/// (with doc comments) that chain into each other, and a task of 200 goals, each of which
+/// backchains through 20 skills; comment lines pad it to exactly 10,000 lines.
+pub fn large_policy() -> String {
+    let mut text = String::from("// A large generated domain for the LSP benchmark.\nuse moma\n\n");
+    for i in 0..500 {
+        let _ = writeln!(text, "type Part{i}: Object");
+    }
+    for i in 0..3_000 {
+        let _ = writeln!(text, "entity part{i}: Part{}", i % 500);
+    }
+    for i in 0..800 {
+        let _ = writeln!(text, "condition Stage{i}(o: Object)");
+    }
+    for i in 0..800 {
+        let pre = if i % 50 == 0 { "RobotAt(o)".to_string() } else { format!("Stage{}(o)", i - 1) };
+        let _ = writeln!(text, "// Stage {i} of the assembly line.\nskill Work{i}(o: Object) {{\n    pre  {pre}\n    post Stage{i}(o)\n    cost 2\n}}");
+    }
+    text.push_str("\ntask Assemble {\n    always BatteryOk\n");
+    for i in 0..200 {
+        let _ = writeln!(text, "    goal Stage{}(part{i})", 19 + 50 * (i % 16));
+    }
+    text.push_str("}\n");
+    // Pad with comments to exactly 10,000 lines.
+    while text.lines().count() < 10_000 {
+        text.push_str("// padding\n");
+    }
+    text
+}
+
+fn did_change_to_diagnostics(c: &mut Criterion) {
+    let text = large_policy();
+    assert_eq!(text.lines().count(), 10_000);
+    let (mut client, _) = Client::start(env!("CARGO_BIN_EXE_policyc"));
+    client.open(URI, 1, &text);
+    let first = client.diagnostics(URI, 1);
+    eprintln!("large.pol: {} lines, {} bytes, {} diagnostics", text.lines().count(), text.len(), first.len());
+    let mut version = 1;
+    c.bench_function("lsp didChange→publishDiagnostics (10k lines)", |b| {
+        b.iter(|| {
+            version += 1;
+            // A one-character edit, as when typing: the text differs in every version.
+            let edited = text.replacen("// padding", &format!("// padding {}", version % 10), 1);
+            client.change(URI, version, &edited);
+            client.diagnostics(URI, version)
+        })
+    });
+    drop(client.shutdown());
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = did_change_to_diagnostics
+}
+criterion_main!(benches);

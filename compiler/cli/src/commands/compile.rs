@@ -1,0 +1,78 @@
+//! `policyc compile FILE --target T [--emit E] [-o OUT]`: the policy as a BT, FSM, seq-FSM or HFSM.
+//! On any error nothing is written.
+
+use super::{analyze_for_task, options};
+use crate::io::{write_output, CliError};
+use crate::render::MessageFormat;
+use crate::Allow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Target {
+    /// Reactive backchained Behavior Tree.
+    Bt,
+    /// Fault-tolerant FSM with a SELECTOR state.
+    Fsm,
+    /// Sequential FSM (the nominal plan only; not reactive).
+    SeqFsm,
+    /// Hierarchical FSM that mimics the BT.
+    Hfsm,
+}
+
+impl Target {
+    pub fn to_ir(self) -> policyc_ir::metrics::Target {
+        match self {
+            Target::Bt => policyc_ir::metrics::Target::Bt,
+            Target::Fsm => policyc_ir::metrics::Target::Fsm,
+            Target::SeqFsm => policyc_ir::metrics::Target::SeqFsm,
+            Target::Hfsm => policyc_ir::metrics::Target::Hfsm,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        self.to_ir().name()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Emit {
+    /// Readable text: the tree (BT) or the transition table (FSMs).
+    Text,
+    /// Graphviz.
+    Dot,
+    /// JSON with a documented schema.
+    Json,
+    /// BehaviorTree.CPP v4 XML (BT target only).
+    Btcpp,
+    /// W3C SCXML (FSM targets only).
+    Scxml,
+}
+
+#[derive(clap::Args)]
+pub struct CompileArgs {
+    file: PathBuf,
+    #[arg(long, value_enum)]
+    target: Target,
+    #[arg(long, value_enum, default_value = "text")]
+    emit: Emit,
+    /// Write here instead of stdout (only when compilation succeeds).
+    #[arg(short = 'o', long = "output")]
+    output: Option<PathBuf>,
+    /// The task to compile when the file has several.
+    #[arg(long)]
+    task: Option<String>,
+    /// Turn these errors into warnings.
+    #[arg(long, value_enum)]
+    allow: Vec<Allow>,
+}
+
+pub fn run(args: &CompileArgs, format: MessageFormat) -> Result<ExitCode, CliError> {
+    let (analysis, task) = match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), format)? {
+        Ok(found) => found,
+        Err(code) => return Ok(code),
+    };
+    let text = crate::commands::emit(&analysis, task, args.target, args.emit)?;
+    write_output(args.output.as_deref(), &text)?;
+    Ok(ExitCode::SUCCESS)
+}

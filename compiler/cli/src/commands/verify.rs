@@ -1,0 +1,66 @@
+//! `policyc verify FILE`: in every valuation of the task's ground conditions, the BT, the
+//! fault-tolerant FSM's SELECTOR and the HFSM choose the same action (SPEC §4).
+
+use super::{analyze_for_task, expect_bt};
+use crate::io::{write_output, CliError};
+use crate::render::MessageFormat;
+use policyc_ir::verify::{verify, VerifyOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct VerifyArgs {
+    file: PathBuf,
+    /// The task to verify when the file has several.
+    #[arg(long)]
+    task: Option<String>,
+    /// Seed of the sampled valuations (used above 2^20 valuations).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Valuations to sample when exhaustive checking is too large.
+    #[arg(long)]
+    samples: Option<u64>,
+}
+
+pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode, CliError> {
+    let (analysis, task) = match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), message_format)? {
+        Ok(found) => found,
+        Err(code) => return Ok(code),
+    };
+    let bt = expect_bt(&analysis, task)?;
+    let mut options = VerifyOptions::default();
+    if let Some(seed) = args.seed {
+        options.seed = seed;
+    }
+    if let Some(samples) = args.samples {
+        options.samples = samples;
+    }
+    let report = verify(bt, &analysis.model, options);
+    let how = if report.exhaustive {
+        format!("all {} valuations of {} conditions", report.valuations, report.conditions)
+    } else {
+        format!(
+            "{} sampled valuations of {} conditions (seed {})",
+            report.valuations,
+            report.conditions,
+            report.seed.unwrap_or(options.seed)
+        )
+    };
+    match &report.counterexample {
+        None => {
+            write_output(None, &format!("verified task {}: BT ≡ FSM ≡ HFSM on {how}\n", bt.task))?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(counterexample) => {
+            write_output(
+                None,
+                &format!(
+                    "counterexample in task {} after {how}:\n  {}\n",
+                    bt.task,
+                    counterexample.describe(bt, &analysis.model)
+                ),
+            )?;
+            Ok(ExitCode::from(1))
+        }
+    }
+}

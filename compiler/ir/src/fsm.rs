@@ -1,0 +1,619 @@
+//! The fault-tolerant FSM (SPEC §3.2, the paper's "Reactive State Machine") and the sequential
+//! FSM (§3.3), as executable data: states, transitions in the order a state checks them, and
+//! guards (boolean formulas over ground conditions).
+//!
+//! Both are built from the BT by [`crate::lower`]; every state and transition keeps the BT node
+//! and source span it came from, so traces, diagnostics and the editor point back at the file.
+//!
+//! Guards live in one hash-consed arena ([`Guards`]) because the guard of a step in goal k of a
+//! task repeats "goals 1..k-1 hold": sharing that prefix keeps a 10k-goal FSM linear in size.
+
+use std::collections::{BTreeSet, HashMap};
+
+use petgraph::graph::{DiGraph, NodeIndex};
+use policyc_syntax::Span;
+use serde::Serialize;
+
+use crate::bt::NodeId;
+use crate::model::{GroundAction, GroundAtom, Model};
+
+/// The status a running skill, a BT node or an HFSM container reports on a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    Running,
+    Success,
+    Failure,
+}
+
+impl Outcome {
+    pub const ALL: [Outcome; 3] = [Outcome::Running, Outcome::Success, Outcome::Failure];
+
+    /// `running`, `success`, `failure`: the event names of the emitters and SCXML.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Running => "running",
+            Outcome::Success => "success",
+            Outcome::Failure => "failure",
+        }
+    }
+}
+
+/// Index of a state in [`Fsm::states`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct StateId(pub u32);
+
+impl StateId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// Index of a formula in a [`Guards`] arena.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct GuardId(pub u32);
+
+impl GuardId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// One node of a guard formula. Children always have smaller ids than their parent, so the
+/// arena is in topological order and can be evaluated front to back.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Formula {
+    Const(bool),
+    Atom(GroundAtom),
+    Not(GuardId),
+    And(Vec<GuardId>),
+    Or(Vec<GuardId>),
+}
+
+/// Hash-consed arena of guard formulas, simplified as they are built (constants folded,
+/// `x ∧ x` = `x`, `x ∧ ¬x` = false, double negation removed).
+#[derive(Clone, Debug)]
+pub struct Guards {
+    nodes: Vec<Formula>,
+    interned: HashMap<Formula, GuardId>,
+}
+
+impl Default for Guards {
+    fn default() -> Self {
+        Guards::new()
+    }
+}
+
+impl Guards {
+    pub const TRUE: GuardId = GuardId(0);
+    pub const FALSE: GuardId = GuardId(1);
+
+    pub fn new() -> Guards {
+        let mut guards = Guards { nodes: Vec::new(), interned: HashMap::new() };
+        guards.intern(Formula::Const(true));
+        guards.intern(Formula::Const(false));
+        guards
+    }
+
+    fn intern(&mut self, formula: Formula) -> GuardId {
+        if let Some(&id) = self.interned.get(&formula) {
+            return id;
+        }
+        let id = GuardId(self.nodes.len() as u32);
+        self.nodes.push(formula.clone());
+        self.interned.insert(formula, id);
+        id
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    pub fn formula(&self, id: GuardId) -> &Formula {
+        &self.nodes[id.index()]
+    }
+
+    pub fn atom(&mut self, atom: &GroundAtom) -> GuardId {
+        self.intern(Formula::Atom(atom.clone()))
+    }
+
+    pub fn not(&mut self, id: GuardId) -> GuardId {
+        match self.formula(id) {
+            Formula::Const(value) => {
+                if *value {
+                    Guards::FALSE
+                } else {
+                    Guards::TRUE
+                }
+            }
+            Formula::Not(inner) => *inner,
+            _ => self.intern(Formula::Not(id)),
+        }
+    }
+
+    /// `a ∧ b`, simplified.
+    pub fn and(&mut self, a: GuardId, b: GuardId) -> GuardId {
+        self.combine(a, b, true)
+    }
+
+    /// `a ∨ b`, simplified.
+    pub fn or(&mut self, a: GuardId, b: GuardId) -> GuardId {
+        self.combine(a, b, false)
+    }
+
+    /// Conjunction (`is_and`) or disjunction of two formulas. Small operands are flattened so
+    /// readable guards stay flat; a large operand is kept as a shared child so chains of
+    /// conjunctions (goal prefixes) stay linear in size.
+    fn combine(&mut self, a: GuardId, b: GuardId, is_and: bool) -> GuardId {
+        let (absorbing, neutral) = if is_and { (Guards::FALSE, Guards::TRUE) } else { (Guards::TRUE, Guards::FALSE) };
+        if a == absorbing || b == absorbing {
+            return absorbing;
+        }
+        if a == neutral {
+            return b;
+        }
+        if b == neutral {
+            return a;
+        }
+        if a == b {
+            return a;
+        }
+        const FLATTEN_LIMIT: usize = 8;
+        let mut operands: Vec<GuardId> = Vec::new();
+        for side in [a, b] {
+            match self.formula(side) {
+                Formula::And(children) if is_and && children.len() <= FLATTEN_LIMIT => operands.extend(children),
+                Formula::Or(children) if !is_and && children.len() <= FLATTEN_LIMIT => operands.extend(children),
+                _ => operands.push(side),
+            }
+        }
+        let mut unique: Vec<GuardId> = Vec::with_capacity(operands.len());
+        for operand in operands {
+            if !unique.contains(&operand) {
+                unique.push(operand);
+            }
+        }
+        // A literal next to its negation decides the whole formula.
+        for &operand in &unique {
+            if let Formula::Not(inner) = self.formula(operand) {
+                if unique.contains(inner) {
+                    return absorbing;
+                }
+            }
+        }
+        if unique.len() == 1 {
+            return unique[0];
+        }
+        if is_and {
+            self.intern(Formula::And(unique))
+        } else {
+            self.intern(Formula::Or(unique))
+        }
+    }
+
+    /// The value of every formula in the arena under one valuation (index = [`GuardId`]).
+    /// Linear in the arena; the way to evaluate many guards on one tick.
+    pub fn evaluate_all(&self, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> Vec<bool> {
+        let mut values: Vec<bool> = Vec::with_capacity(self.nodes.len());
+        for formula in &self.nodes {
+            let value = match formula {
+                Formula::Const(value) => *value,
+                Formula::Atom(atom) => holds(atom),
+                Formula::Not(inner) => !values[inner.index()],
+                Formula::And(children) => children.iter().all(|c| values[c.index()]),
+                Formula::Or(children) => children.iter().any(|c| values[c.index()]),
+            };
+            values.push(value);
+        }
+        values
+    }
+
+    /// The value of one guard, visiting only the formulas it uses (iterative: shared chains can
+    /// be thousands deep).
+    pub fn holds(&self, id: GuardId, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> bool {
+        let mut memo: HashMap<GuardId, bool> = HashMap::new();
+        let mut stack: Vec<(GuardId, bool)> = vec![(id, false)];
+        while let Some((current, children_done)) = stack.pop() {
+            if memo.contains_key(&current) {
+                continue;
+            }
+            let formula = self.formula(current);
+            let children: &[GuardId] = match formula {
+                Formula::Not(inner) => std::slice::from_ref(inner),
+                Formula::And(children) | Formula::Or(children) => children,
+                Formula::Const(_) | Formula::Atom(_) => &[],
+            };
+            if !children_done && children.iter().any(|c| !memo.contains_key(c)) {
+                stack.push((current, true));
+                stack.extend(children.iter().filter(|c| !memo.contains_key(c)).map(|&c| (c, false)));
+                continue;
+            }
+            let value = match formula {
+                Formula::Const(value) => *value,
+                Formula::Atom(atom) => holds(atom),
+                Formula::Not(inner) => !memo[inner],
+                Formula::And(children) => children.iter().all(|c| memo[c]),
+                Formula::Or(children) => children.iter().any(|c| memo[c]),
+            };
+            memo.insert(current, value);
+        }
+        memo.get(&id).copied().unwrap_or(false)
+    }
+
+    /// Every ground condition a guard reads, in order.
+    pub fn atoms(&self, id: GuardId) -> BTreeSet<GroundAtom> {
+        let mut out = BTreeSet::new();
+        let mut seen: BTreeSet<GuardId> = BTreeSet::new();
+        let mut stack = vec![id];
+        while let Some(current) = stack.pop() {
+            if !seen.insert(current) {
+                continue;
+            }
+            match self.formula(current) {
+                Formula::Const(_) => {}
+                Formula::Atom(atom) => {
+                    out.insert(atom.clone());
+                }
+                Formula::Not(inner) => stack.push(*inner),
+                Formula::And(children) | Formula::Or(children) => stack.extend(children),
+            }
+        }
+        out
+    }
+
+    /// The guard as text, conjunctions and disjunctions flattened:
+    /// `not ObjectAt(cube, delivery) and InHand(cube)` ([`GuardSyntax::Words`]) or
+    /// `!ObjectAt(cube, delivery) && InHand(cube)` ([`GuardSyntax::Code`], for SCXML `cond`).
+    pub fn display(&self, id: GuardId, model: &Model, syntax: GuardSyntax) -> String {
+        let mut out = String::new();
+        self.write_formula(id, model, syntax, &mut out);
+        out
+    }
+
+    /// Operands of a flattened conjunction/disjunction, through shared nested nodes of the same
+    /// kind (iterative, since goal-prefix chains can be deep).
+    fn flattened(&self, id: GuardId, is_and: bool) -> Vec<GuardId> {
+        let mut out = Vec::new();
+        let mut stack = vec![id];
+        while let Some(current) = stack.pop() {
+            match self.formula(current) {
+                Formula::And(children) if is_and => stack.extend(children.iter().rev()),
+                Formula::Or(children) if !is_and => stack.extend(children.iter().rev()),
+                _ => {
+                    if !out.contains(&current) {
+                        out.push(current)
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn write_formula(&self, id: GuardId, model: &Model, syntax: GuardSyntax, out: &mut String) {
+        let (not, and, or) = match syntax {
+            GuardSyntax::Words => ("not ", " and ", " or "),
+            GuardSyntax::Code | GuardSyntax::Ecmascript => ("!", " && ", " || "),
+        };
+        match self.formula(id) {
+            Formula::Const(value) => out.push_str(if *value { "true" } else { "false" }),
+            Formula::Atom(atom) if syntax == GuardSyntax::Ecmascript => {
+                // A call of the platform's condition with entity names as strings.
+                let args: Vec<String> =
+                    atom.args.iter().map(|&e| format!("'{}'", model.entity(e).name)).collect();
+                out.push_str(&format!("{}({})", model.condition(atom.condition).name, args.join(", ")));
+            }
+            Formula::Atom(atom) => out.push_str(&model.atom_name(atom)),
+            Formula::Not(inner) => {
+                out.push_str(not);
+                self.write_operand(*inner, model, syntax, out);
+            }
+            Formula::And(_) | Formula::Or(_) => {
+                let is_and = matches!(self.formula(id), Formula::And(_));
+                let operands = self.flattened(id, is_and);
+                for (i, operand) in operands.iter().enumerate() {
+                    if i > 0 {
+                        out.push_str(if is_and { and } else { or });
+                    }
+                    self.write_operand(*operand, model, syntax, out);
+                }
+            }
+        }
+    }
+
+    /// An operand inside `not`/`and`/`or`: composite formulas get parentheses.
+    fn write_operand(&self, id: GuardId, model: &Model, syntax: GuardSyntax, out: &mut String) {
+        match self.formula(id) {
+            Formula::And(_) | Formula::Or(_) => {
+                out.push('(');
+                self.write_formula(id, model, syntax, out);
+                out.push(')');
+            }
+            _ => self.write_formula(id, model, syntax, out),
+        }
+    }
+}
+
+/// How [`Guards::display`] spells the connectives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GuardSyntax {
+    /// `not A and B or C`: text tables and dot labels.
+    Words,
+    /// `!A && B || C`: code-like text.
+    Code,
+    /// `!ObjectAt('cube', 'delivery') && BatteryOk()`: an ECMAScript expression calling the
+    /// platform's conditions, for SCXML `cond` attributes.
+    Ecmascript,
+}
+
+/// What a state is for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum StateKind {
+    /// Step `index` (0-based) of the nominal plan: runs `action`. A step with
+    /// `index >= plan.steps.len()` is a *recovery step*: an action the BT can tick that the
+    /// nominal run never reached (e.g. a chattering plan); its Success goes to SELECTOR.
+    Step { action: GroundAction, index: usize },
+    /// A second or later achiever, run when `primary` (a step or an earlier alternative) fails.
+    Alternative { action: GroundAction, primary: StateId },
+    /// Runs an achiever of the `always` goal `goal` whenever the goal is false; `priority` 0 is
+    /// the highest (the goal written first).
+    Connected { action: GroundAction, goal: GroundAtom, priority: usize },
+    /// Inspects the world and picks the step to resume (fault-tolerant FSM only).
+    Selector,
+    /// The task's outcome: every goal holds. Reaching it ends the FSM.
+    Success,
+}
+
+impl StateKind {
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            StateKind::Step { .. } => "Step",
+            StateKind::Alternative { .. } => "Alternative",
+            StateKind::Connected { .. } => "Connected",
+            StateKind::Selector => "Selector",
+            StateKind::Success => "Success",
+        }
+    }
+
+    /// The skill the state runs (`None` for SELECTOR and SUCCESS).
+    pub fn action(&self) -> Option<&GroundAction> {
+        match self {
+            StateKind::Step { action, .. }
+            | StateKind::Alternative { action, .. }
+            | StateKind::Connected { action, .. } => Some(action),
+            StateKind::Selector | StateKind::Success => None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct State {
+    /// Unique within the FSM: `MoveTo(cube)`, `MoveTo(cube)#2` for a second step running the
+    /// same action, `SELECTOR`, `SUCCESS`.
+    pub name: String,
+    pub kind: StateKind,
+    /// The BT node the state came from: the Action node it runs; the root for SELECTOR/SUCCESS.
+    pub bt_node: NodeId,
+    /// Span of that BT node.
+    pub span: Span,
+}
+
+/// Why a guarded transition is taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GuardRole {
+    /// SELECTOR → a step: the BT would tick the step's action now.
+    Select,
+    /// SELECTOR → SUCCESS: every goal holds (the BT's root returns Success).
+    Done,
+    /// Any state → a connected state: its `always` goal is false. Checked before the state's own
+    /// transitions, highest priority first.
+    Preempt,
+}
+
+/// What fires a transition.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Trigger {
+    /// The running skill reported this outcome.
+    Outcome(Outcome),
+    /// The guard holds.
+    Guard { guard: GuardId, role: GuardRole },
+}
+
+impl Trigger {
+    /// The label kind used for metrics graphs and labeled GED: `running`, `success`, `failure`,
+    /// `select`, `done`, `preempt`.
+    pub fn label_kind(&self) -> &'static str {
+        match self {
+            Trigger::Outcome(outcome) => outcome.name(),
+            Trigger::Guard { role: GuardRole::Select, .. } => "select",
+            Trigger::Guard { role: GuardRole::Done, .. } => "done",
+            Trigger::Guard { role: GuardRole::Preempt, .. } => "preempt",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Transition {
+    pub source: StateId,
+    pub target: StateId,
+    pub trigger: Trigger,
+    /// The BT node whose semantics produced the transition (the action node for outcome edges,
+    /// the target's action node for SELECTOR and preemption guards, the root for → SUCCESS).
+    pub bt_node: NodeId,
+    pub span: Span,
+}
+
+/// Which of the two FSM targets a [`Fsm`] is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FsmFlavor {
+    /// `--target fsm`: SELECTOR, Running self-loops, alternatives, connected states.
+    FaultTolerant,
+    /// `--target seq-fsm`: the nominal plan, `Success` → next only; anything else ends the run.
+    Sequential,
+}
+
+/// How the simulation of the nominal plan ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlanEnd {
+    /// The BT's root returned Success: the plan achieves every goal.
+    Success,
+    /// The BT's root returned Failure (a plain check nobody achieves is false).
+    Failure,
+    /// The BT came back to a world state it had already been in: it chatters.
+    Repeats,
+    /// The step bound ran out first.
+    Bounded,
+}
+
+/// The actions in the order the BT runs them under the nominal assumptions of SPEC §3.2.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NominalPlan {
+    /// The BT Action node of each step (the same node may appear several times).
+    pub steps: Vec<NodeId>,
+    pub end: PlanEnd,
+}
+
+/// An FSM target. Transitions are stored grouped by source, in the order the source checks
+/// them: preemptions into connected states (highest priority first), then the state's own.
+#[derive(Clone, Debug)]
+pub struct Fsm {
+    pub task: String,
+    pub flavor: FsmFlavor,
+    pub states: Vec<State>,
+    pub transitions: Vec<Transition>,
+    pub guards: Guards,
+    /// Where execution starts: SELECTOR for the fault-tolerant FSM (it picks the step the world
+    /// calls for), the first step for the sequential FSM (SUCCESS if the plan is empty).
+    pub initial: StateId,
+    pub plan: NominalPlan,
+}
+
+/// The labels of one edge of the metrics graph: every transition between one (source, target)
+/// pair, as label kinds (see [`Trigger::label_kind`]).
+#[derive(Clone, Debug, PartialEq, Eq, Default, Serialize)]
+pub struct EdgeLabels {
+    pub labels: BTreeSet<&'static str>,
+}
+
+impl EdgeLabels {
+    /// `failure,success`: the label of the edge in labeled GED and emitters.
+    pub fn joined(&self) -> String {
+        self.labels.iter().copied().collect::<Vec<_>>().join(",")
+    }
+}
+
+/// What the SELECTOR (with preemptions checked first) decides in one valuation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SelectorChoice {
+    /// Go to this state (a step, a connected state or SUCCESS).
+    Enter(StateId),
+    /// No guard holds: the SELECTOR has nothing to run (the BT's root would return Failure).
+    Nothing,
+}
+
+impl Fsm {
+    pub fn state(&self, id: StateId) -> &State {
+        &self.states[id.index()]
+    }
+
+    pub fn state_ids(&self) -> impl Iterator<Item = StateId> {
+        (0..self.states.len() as u32).map(StateId)
+    }
+
+    /// The SELECTOR state (fault-tolerant FSM only).
+    pub fn maybe_selector(&self) -> Option<StateId> {
+        self.states.iter().position(|s| s.kind == StateKind::Selector).map(|i| StateId(i as u32))
+    }
+
+    /// The SUCCESS state (every FSM has one).
+    pub fn maybe_success(&self) -> Option<StateId> {
+        self.states.iter().position(|s| s.kind == StateKind::Success).map(|i| StateId(i as u32))
+    }
+
+    pub fn maybe_state_named(&self, name: &str) -> Option<StateId> {
+        self.states.iter().position(|s| s.name == name).map(|i| StateId(i as u32))
+    }
+
+    /// Transitions out of `source`, in the order it checks them.
+    pub fn outgoing(&self, source: StateId) -> impl Iterator<Item = &Transition> {
+        self.transitions.iter().filter(move |t| t.source == source)
+    }
+
+    /// The first preemption out of `source` whose guard holds: the runtime checks this before
+    /// ticking the current state, and cancels its skill when one fires.
+    pub fn maybe_preemption(
+        &self,
+        source: StateId,
+        holds: &mut dyn FnMut(&GroundAtom) -> bool,
+    ) -> Option<&Transition> {
+        self.outgoing(source).find(|t| match t.trigger {
+            Trigger::Guard { guard, role: GuardRole::Preempt } => self.guards.holds(guard, holds),
+            _ => false,
+        })
+    }
+
+    /// Where `source` goes when its skill reports `outcome` (`None`: no transition, the run ends
+    /// with that outcome — the sequential FSM on Failure).
+    pub fn maybe_next_on_outcome(&self, source: StateId, outcome: Outcome) -> Option<StateId> {
+        self.outgoing(source).find(|t| t.trigger == Trigger::Outcome(outcome)).map(|t| t.target)
+    }
+
+    /// The SELECTOR's decision: preemptions (priority order), then SUCCESS and the steps. This
+    /// is what `verify` compares with the BT; the runtime calls it when in SELECTOR.
+    pub fn selector_choice(&self, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> SelectorChoice {
+        let Some(selector) = self.maybe_selector() else {
+            return SelectorChoice::Nothing;
+        };
+        let values = self.guards.evaluate_all(holds);
+        self.selector_choice_with(selector, &values)
+    }
+
+    /// [`Fsm::selector_choice`] with guard values already computed by [`Guards::evaluate_all`].
+    pub fn selector_choice_with(&self, selector: StateId, values: &[bool]) -> SelectorChoice {
+        for transition in self.outgoing(selector) {
+            if let Trigger::Guard { guard, .. } = transition.trigger {
+                if values.get(guard.index()).copied().unwrap_or(false) {
+                    return SelectorChoice::Enter(transition.target);
+                }
+            }
+        }
+        SelectorChoice::Nothing
+    }
+
+    /// The graph the paper's metrics count: one vertex per state, one edge per distinct
+    /// (source, target) pair carrying the set of its labels. Vertices are in state order,
+    /// edges in first-transition order, so the result is deterministic.
+    pub fn graph(&self) -> DiGraph<StateId, EdgeLabels> {
+        let mut graph: DiGraph<StateId, EdgeLabels> = DiGraph::with_capacity(self.states.len(), self.transitions.len());
+        let vertices: Vec<NodeIndex> = self.state_ids().map(|id| graph.add_node(id)).collect();
+        let mut edge_of_pair: HashMap<(StateId, StateId), petgraph::graph::EdgeIndex> = HashMap::new();
+        for transition in &self.transitions {
+            let key = (transition.source, transition.target);
+            let edge = *edge_of_pair.entry(key).or_insert_with(|| {
+                graph.add_edge(
+                    vertices[transition.source.index()],
+                    vertices[transition.target.index()],
+                    EdgeLabels::default(),
+                )
+            });
+            graph[edge].labels.insert(transition.trigger.label_kind());
+        }
+        graph
+    }
+
+    /// `Step MoveTo(cube)`, `Selector`, `Success`: the node label of labeled GED (the kind and
+    /// the action, with no ids, so two files' FSMs compare by name).
+    pub fn state_label(&self, model: &Model, id: StateId) -> String {
+        let state = self.state(id);
+        match state.kind.action() {
+            Some(action) => format!("{} {}", state.kind.kind_name(), model.action_name(action)),
+            None => state.kind.kind_name().to_string(),
+        }
+    }
+}

@@ -1,0 +1,1096 @@
+//! Exact graph edit distance (SPEC §4, `policyc diff`) between two directed multigraphs with
+//! unit costs: inserting, deleting or substituting a node or an edge costs 1.
+//!
+//! * Unlabeled (NetworkX's default, what the paper used): substituting a node or an edge is
+//!   free, so only insertions and deletions count.
+//! * Labeled: a node's label is its kind and atom/action (`Step MoveTo(cube)`, `Fallback`,
+//!   `Action Pick(cube)`); an edge's label is its kind (FSM: the set of its transition kinds
+//!   joined, e.g. `failure,success`; HFSM: `entry`/`running`/`success`/`failure`; BT: none).
+//!   Substituting a node or edge by one with a different label costs 1, an equal label 0.
+//!
+//! Edges between the same ordered pair form a *bundle* (parallel edges, self-loops included).
+//! Given a node mapping, the cheapest way to turn bundle A into bundle B keeps the equal labels
+//! and substitutes or inserts/deletes the rest: `max(|A|, |B|) - |A ∩ B|` (multiset
+//! intersection); with no labels that is `||A| - |B||`. So the GED is the minimum over node
+//! mappings (each node of g1 to a node of g2 or deleted) of node costs plus bundle costs —
+//! which handles self-loops and parallel edges exactly (NetworkX gets self-loops wrong).
+//!
+//! The result is proved: a lower bound equal to the cost of a mapping. Lower bounds: label and
+//! degree multiset bounds, and a bipartite assignment bound (node cost plus the exact cost to
+//! already-mapped nodes plus half a local bound on the remaining edges, solved by the Hungarian
+//! method). Upper bounds: a structural matching (label refinement), the assignment's mapping,
+//! and local search. Branch-and-bound runs only while the bounds differ, within a budget of
+//! node expansions; when the budget runs out both bounds are returned with `exact: false`.
+
+use std::collections::HashMap;
+
+use serde::Serialize;
+
+use crate::bt::Bt;
+use crate::fsm::Fsm;
+use crate::hfsm::{FlatVertex, Hfsm};
+use crate::model::Model;
+
+/// One vertex of a graph to compare.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GraphNode {
+    /// Compared by labeled GED: `Step MoveTo(cube)`.
+    pub label: String,
+    /// Shown in edit scripts: `MoveTo(cube)`, `SELECTOR`.
+    pub name: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GraphEdge {
+    pub source: usize,
+    pub target: usize,
+    pub label: String,
+}
+
+/// A directed multigraph with string labels, built from a compiled target so that graphs from
+/// two files (with different ids) compare by name.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Graph {
+    pub nodes: Vec<GraphNode>,
+    pub edges: Vec<GraphEdge>,
+}
+
+impl Graph {
+    pub fn add_node(&mut self, label: impl Into<String>, name: impl Into<String>) -> usize {
+        self.nodes.push(GraphNode { label: label.into(), name: name.into() });
+        self.nodes.len() - 1
+    }
+
+    pub fn add_edge(&mut self, source: usize, target: usize, label: impl Into<String>) {
+        self.edges.push(GraphEdge { source, target, label: label.into() });
+    }
+
+    /// The BT as a tree: parent → child edges, unlabeled; nodes labeled `Fallback`,
+    /// `Condition RobotAt(cube)`, `Action MoveTo(cube)`.
+    pub fn of_bt(bt: &Bt, model: &Model) -> Graph {
+        let mut graph = Graph::default();
+        for index in 0..bt.len() {
+            let id = crate::bt::NodeId(index as u32);
+            let label = bt.node_label(model, id);
+            graph.add_node(label.clone(), label);
+        }
+        for (index, node) in bt.nodes.iter().enumerate() {
+            for child in &node.children {
+                graph.add_edge(index, child.index(), "");
+            }
+        }
+        graph
+    }
+
+    /// The FSM's metrics graph: one edge per distinct (source, target) pair, labeled with the
+    /// set of its transition kinds.
+    pub fn of_fsm(fsm: &Fsm, model: &Model) -> Graph {
+        let mut graph = Graph::default();
+        for id in fsm.state_ids() {
+            graph.add_node(fsm.state_label(model, id), fsm.state(id).name.clone());
+        }
+        let petgraph = fsm.graph();
+        for edge in petgraph.edge_indices() {
+            if let Some((source, target)) = petgraph.edge_endpoints(edge) {
+                graph.add_edge(source.index(), target.index(), petgraph[edge].joined());
+            }
+        }
+        graph
+    }
+
+    /// The HFSM's flattened multigraph.
+    pub fn of_hfsm(hfsm: &Hfsm, model: &Model) -> Graph {
+        let mut graph = Graph::default();
+        let flat = &hfsm.flat.graph;
+        for vertex in flat.node_indices() {
+            let v = flat[vertex];
+            let name = match v {
+                FlatVertex::Container(id) => hfsm.container(id).name.clone(),
+                FlatVertex::RootOutcome(outcome) => outcome.name().to_uppercase(),
+            };
+            graph.add_node(hfsm.vertex_label(model, v), name);
+        }
+        for edge in flat.edge_indices() {
+            if let Some((source, target)) = flat.edge_endpoints(edge) {
+                graph.add_edge(source.index(), target.index(), flat[edge].kind.name());
+            }
+        }
+        graph
+    }
+}
+
+/// Lower and upper bound of one GED computation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct GedBounds {
+    /// The distance: equal to `upper` (the cost of the best mapping found).
+    pub ged: u64,
+    /// `lower == upper`: the distance is proved.
+    pub exact: bool,
+    pub lower: u64,
+    pub upper: u64,
+}
+
+/// A GED result with the mapping that achieves the upper bound.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GedResult {
+    pub bounds: GedBounds,
+    /// For every node of g1: the node of g2 it becomes, or `None` (deleted). g2 nodes no one
+    /// maps to are inserted.
+    pub mapping: Vec<Option<usize>>,
+    /// Branch-and-bound node expansions used (1 when the root bounds already agree).
+    pub expansions: u64,
+}
+
+/// Search limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GedOptions {
+    pub labeled: bool,
+    /// Branch-and-bound node expansions before giving up the proof.
+    pub budget: u64,
+}
+
+impl GedOptions {
+    pub const DEFAULT_BUDGET: u64 = 50_000;
+
+    pub fn unlabeled() -> GedOptions {
+        GedOptions { labeled: false, budget: GedOptions::DEFAULT_BUDGET }
+    }
+
+    pub fn labeled() -> GedOptions {
+        GedOptions { labeled: true, budget: GedOptions::DEFAULT_BUDGET }
+    }
+}
+
+/// Above this many nodes (both graphs together) the cubic assignment bound is not computed:
+/// only the multiset bounds, the structural mapping and local search are used.
+const ASSIGNMENT_LIMIT: usize = 400;
+/// Above this many nodes branch-and-bound is not attempted.
+const SEARCH_LIMIT: usize = 160;
+
+// ---------------------------------------------------------------------------------------------
+// Prepared graphs: labels interned, edges grouped into bundles.
+
+/// A graph ready for GED: labels as small integers, parallel edges grouped per ordered pair.
+struct Prepared {
+    n: usize,
+    /// Node labels as compared by the cost (all 0 when unlabeled).
+    cost_labels: Vec<u32>,
+    /// Node labels used only to guide the heuristics (the real labels, even when unlabeled).
+    hint_labels: Vec<u32>,
+    /// Bundle of each ordered pair: sorted edge label ids (cost labels).
+    pairs: HashMap<(u32, u32), usize>,
+    bundles: Vec<Vec<u32>>,
+    /// Hint edge labels per bundle (sorted).
+    hint_bundles: Vec<Vec<u32>>,
+    /// Non-loop out- and in-neighbours with the bundle index.
+    out: Vec<Vec<(u32, usize)>>,
+    inn: Vec<Vec<(u32, usize)>>,
+    /// Bundle index of each self-loop bundle.
+    loops: Vec<Option<usize>>,
+    edge_count: u64,
+}
+
+struct Interner {
+    ids: HashMap<String, u32>,
+}
+
+impl Interner {
+    fn id(&mut self, label: &str) -> u32 {
+        let next = self.ids.len() as u32;
+        *self.ids.entry(label.to_string()).or_insert(next)
+    }
+}
+
+impl Prepared {
+    fn new(graph: &Graph, labeled: bool, nodes: &mut Interner, edges: &mut Interner) -> Prepared {
+        let n = graph.nodes.len();
+        let hint_labels: Vec<u32> = graph.nodes.iter().map(|node| nodes.id(&node.label)).collect();
+        let cost_labels = if labeled { hint_labels.clone() } else { vec![0; n] };
+        let mut grouped: HashMap<(u32, u32), (Vec<u32>, Vec<u32>)> = HashMap::new();
+        let mut order: Vec<(u32, u32)> = Vec::new();
+        for edge in &graph.edges {
+            if edge.source >= n || edge.target >= n {
+                continue;
+            }
+            let key = (edge.source as u32, edge.target as u32);
+            let hint = edges.id(&edge.label);
+            let entry = grouped.entry(key).or_insert_with(|| {
+                order.push(key);
+                (Vec::new(), Vec::new())
+            });
+            entry.0.push(if labeled { hint } else { 0 });
+            entry.1.push(hint);
+        }
+        let mut prepared = Prepared {
+            n,
+            cost_labels,
+            hint_labels,
+            pairs: HashMap::new(),
+            bundles: Vec::new(),
+            hint_bundles: Vec::new(),
+            out: vec![Vec::new(); n],
+            inn: vec![Vec::new(); n],
+            loops: vec![None; n],
+            edge_count: 0,
+        };
+        for key in order {
+            let Some((mut cost, mut hint)) = grouped.remove(&key) else { continue };
+            cost.sort_unstable();
+            hint.sort_unstable();
+            prepared.edge_count += cost.len() as u64;
+            let index = prepared.bundles.len();
+            prepared.bundles.push(cost);
+            prepared.hint_bundles.push(hint);
+            prepared.pairs.insert(key, index);
+            let (s, t) = key;
+            if s == t {
+                prepared.loops[s as usize] = Some(index);
+            } else {
+                prepared.out[s as usize].push((t, index));
+                prepared.inn[t as usize].push((s, index));
+            }
+        }
+        prepared
+    }
+
+    fn bundle(&self, source: u32, target: u32) -> &[u32] {
+        match self.pairs.get(&(source, target)) {
+            Some(&index) => &self.bundles[index],
+            None => &[],
+        }
+    }
+
+    fn loop_bundle(&self, node: usize) -> &[u32] {
+        match self.loops[node] {
+            Some(index) => &self.bundles[index],
+            None => &[],
+        }
+    }
+}
+
+/// `max(|a|, |b|) - |a ∩ b|` for sorted label multisets.
+fn bundle_cost(a: &[u32], b: &[u32]) -> u64 {
+    let (mut i, mut j, mut common) = (0, 0, 0u64);
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                common += 1;
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    (a.len().max(b.len()) as u64) - common
+}
+
+/// Multiset intersection size of two sorted vectors.
+fn common_count(a: &[u32], b: &[u32]) -> u64 {
+    let (mut i, mut j, mut common) = (0, 0, 0u64);
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                common += 1;
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    common
+}
+
+/// Lower bound on Σ bundle costs between one node's bundles `a` and another's `b` under any
+/// pairing of their neighbours: sorted multiplicities (L1) and the label multiset bound.
+fn local_bound(a_sizes: &mut [u64], b_sizes: &mut [u64], a_labels: &mut [u32], b_labels: &mut [u32]) -> u64 {
+    a_sizes.sort_unstable_by(|x, y| y.cmp(x));
+    b_sizes.sort_unstable_by(|x, y| y.cmp(x));
+    let len = a_sizes.len().max(b_sizes.len());
+    let mut l1 = 0u64;
+    for i in 0..len {
+        let x = a_sizes.get(i).copied().unwrap_or(0);
+        let y = b_sizes.get(i).copied().unwrap_or(0);
+        l1 += x.abs_diff(y);
+    }
+    a_labels.sort_unstable();
+    b_labels.sort_unstable();
+    let total = (a_labels.len().max(b_labels.len()) as u64) - common_count(a_labels, b_labels);
+    l1.max(total)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Mapping cost and edit script.
+
+/// The exact cost of a node mapping (g1 node → g2 node or deleted).
+fn mapping_cost_prepared(g1: &Prepared, g2: &Prepared, mapping: &[Option<u32>]) -> u64 {
+    let mut inverse: Vec<Option<u32>> = vec![None; g2.n];
+    let mut cost = 0u64;
+    for (u, target) in mapping.iter().enumerate() {
+        match target {
+            Some(v) => {
+                inverse[*v as usize] = Some(u as u32);
+                if g1.cost_labels[u] != g2.cost_labels[*v as usize] {
+                    cost += 1;
+                }
+            }
+            None => cost += 1,
+        }
+    }
+    cost += inverse.iter().filter(|p| p.is_none()).count() as u64;
+    for (&(a, b), &index) in &g1.pairs {
+        let bundle = &g1.bundles[index];
+        match (mapping[a as usize], mapping[b as usize]) {
+            (Some(c), Some(d)) => cost += bundle_cost(bundle, g2.bundle(c, d)),
+            _ => cost += bundle.len() as u64,
+        }
+    }
+    for (&(c, d), &index) in &g2.pairs {
+        let preimage_has_pair = match (inverse[c as usize], inverse[d as usize]) {
+            (Some(a), Some(b)) => g1.pairs.contains_key(&(a, b)),
+            _ => false,
+        };
+        if !preimage_has_pair {
+            cost += g2.bundles[index].len() as u64;
+        }
+    }
+    cost
+}
+
+/// The cost of `mapping` between two graphs (for tests and callers that hold a mapping).
+pub fn mapping_cost(g1: &Graph, g2: &Graph, mapping: &[Option<usize>], labeled: bool) -> u64 {
+    let mut nodes = Interner { ids: HashMap::new() };
+    let mut edges = Interner { ids: HashMap::new() };
+    let p1 = Prepared::new(g1, labeled, &mut nodes, &mut edges);
+    let p2 = Prepared::new(g2, labeled, &mut nodes, &mut edges);
+    let mapping: Vec<Option<u32>> = mapping.iter().map(|m| m.map(|v| v as u32)).collect();
+    mapping_cost_prepared(&p1, &p2, &mapping)
+}
+
+/// Readable edits that turn g1 into g2 under `mapping`, with labels compared when `labeled`:
+/// `substitute node Step MoveTo(cube) -> Step SafeMoveTo(cube)`, `remove node Step Place(...)`,
+/// `add node Connected Recharge`, `remove edge Place(cube, delivery) -> SUCCESS [success]`,
+/// `add edge Recharge -> SELECTOR [failure,success]`, `relabel edge A -> B [x] => [y]`.
+/// Nodes first (g1 order, then inserted g2 nodes), then edges (g1 pair order, then g2).
+pub fn edit_script(g1: &Graph, g2: &Graph, mapping: &[Option<usize>], labeled: bool) -> Vec<String> {
+    let mut script = Vec::new();
+    let mut inverse: Vec<Option<usize>> = vec![None; g2.nodes.len()];
+    for (u, target) in mapping.iter().enumerate() {
+        if let Some(v) = target {
+            if let Some(slot) = inverse.get_mut(*v) {
+                *slot = Some(u);
+            }
+        }
+    }
+    for (u, target) in mapping.iter().enumerate() {
+        let Some(node) = g1.nodes.get(u) else { continue };
+        match target.and_then(|v| g2.nodes.get(v)) {
+            Some(other) if labeled && other.label != node.label => {
+                script.push(format!("substitute node {} -> {}", node.label, other.label))
+            }
+            Some(_) => {}
+            None => script.push(format!("remove node {}", node.label)),
+        }
+    }
+    for (v, preimage) in inverse.iter().enumerate() {
+        if preimage.is_none() {
+            script.push(format!("add node {}", g2.nodes[v].label));
+        }
+    }
+    // Bundles in first-edge order, per graph.
+    let bundles = |graph: &Graph| {
+        let mut order: Vec<(usize, usize)> = Vec::new();
+        let mut labels: HashMap<(usize, usize), Vec<String>> = HashMap::new();
+        for edge in &graph.edges {
+            let key = (edge.source, edge.target);
+            labels
+                .entry(key)
+                .or_insert_with(|| {
+                    order.push(key);
+                    Vec::new()
+                })
+                .push(if labeled { edge.label.clone() } else { String::new() });
+        }
+        for list in labels.values_mut() {
+            list.sort();
+        }
+        (order, labels)
+    };
+    let (order1, labels1) = bundles(g1);
+    let (order2, labels2) = bundles(g2);
+    let name1 = |u: usize| g1.nodes.get(u).map_or("?", |n| n.name.as_str()).to_string();
+    let name2 = |v: usize| g2.nodes.get(v).map_or("?", |n| n.name.as_str()).to_string();
+    let show = |label: &str| if label.is_empty() { String::new() } else { format!(" [{label}]") };
+    let empty: Vec<String> = Vec::new();
+    for key in &order1 {
+        let a = &labels1[key];
+        let image = match (mapping.get(key.0).copied().flatten(), mapping.get(key.1).copied().flatten()) {
+            (Some(c), Some(d)) => Some((c, d)),
+            _ => None,
+        };
+        let b = image.and_then(|k| labels2.get(&k)).unwrap_or(&empty);
+        let (only_a, only_b) = multiset_difference(a, b);
+        let substituted = only_a.len().min(only_b.len());
+        for i in 0..substituted {
+            script.push(format!(
+                "relabel edge {} -> {}{} =>{}",
+                name1(key.0),
+                name1(key.1),
+                show(&only_a[i]),
+                show(&only_b[i])
+            ));
+        }
+        for label in &only_a[substituted..] {
+            script.push(format!("remove edge {} -> {}{}", name1(key.0), name1(key.1), show(label)));
+        }
+        if let Some((c, d)) = image {
+            for label in &only_b[substituted..] {
+                script.push(format!("add edge {} -> {}{}", name2(c), name2(d), show(label)));
+            }
+        }
+    }
+    for key in &order2 {
+        let covered = match (inverse[key.0], inverse[key.1]) {
+            (Some(a), Some(b)) => labels1.contains_key(&(a, b)),
+            _ => false,
+        };
+        if !covered {
+            for label in &labels2[key] {
+                script.push(format!("add edge {} -> {}{}", name2(key.0), name2(key.1), show(label)));
+            }
+        }
+    }
+    script
+}
+
+/// Elements of `a` not matched in `b` and of `b` not matched in `a` (sorted multisets).
+fn multiset_difference(a: &[String], b: &[String]) -> (Vec<String>, Vec<String>) {
+    let (mut i, mut j) = (0, 0);
+    let (mut only_a, mut only_b) = (Vec::new(), Vec::new());
+    while i < a.len() || j < b.len() {
+        match (a.get(i), b.get(j)) {
+            (Some(x), Some(y)) if x == y => {
+                i += 1;
+                j += 1;
+            }
+            (Some(x), Some(y)) if x < y => {
+                only_a.push(x.clone());
+                i += 1;
+            }
+            (Some(_), Some(y)) => {
+                only_b.push(y.clone());
+                j += 1;
+            }
+            (Some(x), None) => {
+                only_a.push(x.clone());
+                i += 1;
+            }
+            (None, Some(y)) => {
+                only_b.push(y.clone());
+                j += 1;
+            }
+            (None, None) => break,
+        }
+    }
+    (only_a, only_b)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lower bounds.
+
+/// Bounds that need no mapping: node label multisets plus the larger of the edge label
+/// multiset bound and the degree bound (sorted loop, out- and in-degree vectors, half each).
+fn multiset_lower_bound(g1: &Prepared, g2: &Prepared) -> u64 {
+    let mut l1 = g1.cost_labels.clone();
+    let mut l2 = g2.cost_labels.clone();
+    l1.sort_unstable();
+    l2.sort_unstable();
+    let node_bound = (g1.n.max(g2.n) as u64) - common_count(&l1, &l2);
+
+    let mut e1: Vec<u32> = g1.bundles.iter().flatten().copied().collect();
+    let mut e2: Vec<u32> = g2.bundles.iter().flatten().copied().collect();
+    e1.sort_unstable();
+    e2.sort_unstable();
+    let edge_label_bound = (e1.len().max(e2.len()) as u64) - common_count(&e1, &e2);
+
+    let sorted_l1 = |mut a: Vec<u64>, mut b: Vec<u64>| -> u64 {
+        a.sort_unstable_by(|x, y| y.cmp(x));
+        b.sort_unstable_by(|x, y| y.cmp(x));
+        (0..a.len().max(b.len())).map(|i| a.get(i).copied().unwrap_or(0).abs_diff(b.get(i).copied().unwrap_or(0))).sum()
+    };
+    let degrees = |g: &Prepared, dir: u8| -> Vec<u64> {
+        (0..g.n)
+            .map(|u| match dir {
+                0 => g.loop_bundle(u).len() as u64,
+                1 => g.out[u].iter().map(|&(_, b)| g.bundles[b].len() as u64).sum(),
+                _ => g.inn[u].iter().map(|&(_, b)| g.bundles[b].len() as u64).sum(),
+            })
+            .collect()
+    };
+    let loops = sorted_l1(degrees(g1, 0), degrees(g2, 0));
+    let out = sorted_l1(degrees(g1, 1), degrees(g2, 1));
+    let inn = sorted_l1(degrees(g1, 2), degrees(g2, 2));
+    let degree_bound = loops + (out + inn).div_ceil(2);
+    node_bound + edge_label_bound.max(degree_bound)
+}
+
+/// Hungarian method (shortest augmenting paths with potentials) on a square cost matrix;
+/// returns the minimum total and the column of each row.
+fn hungarian(cost: &[Vec<i64>]) -> (i64, Vec<usize>) {
+    let n = cost.len();
+    if n == 0 {
+        return (0, Vec::new());
+    }
+    const INF: i64 = i64::MAX / 4;
+    let mut u = vec![0i64; n + 1];
+    let mut v = vec![0i64; n + 1];
+    let mut p = vec![0usize; n + 1];
+    let mut way = vec![0usize; n + 1];
+    for i in 1..=n {
+        p[0] = i;
+        let mut j0 = 0usize;
+        let mut minv = vec![INF; n + 1];
+        let mut used = vec![false; n + 1];
+        loop {
+            used[j0] = true;
+            let i0 = p[j0];
+            let mut delta = INF;
+            let mut j1 = 0usize;
+            for j in 1..=n {
+                if !used[j] {
+                    let current = cost[i0 - 1][j - 1] - u[i0] - v[j];
+                    if current < minv[j] {
+                        minv[j] = current;
+                        way[j] = j0;
+                    }
+                    if minv[j] < delta {
+                        delta = minv[j];
+                        j1 = j;
+                    }
+                }
+            }
+            for j in 0..=n {
+                if used[j] {
+                    u[p[j]] += delta;
+                    v[j] -= delta;
+                } else {
+                    minv[j] -= delta;
+                }
+            }
+            j0 = j1;
+            if p[j0] == 0 {
+                break;
+            }
+        }
+        loop {
+            let j1 = way[j0];
+            p[j0] = p[j1];
+            j0 = j1;
+            if j0 == 0 {
+                break;
+            }
+        }
+    }
+    let mut assignment = vec![0usize; n];
+    for j in 1..=n {
+        if p[j] > 0 {
+            assignment[p[j] - 1] = j - 1;
+        }
+    }
+    let total = (0..n).map(|i| cost[i][assignment[i]]).sum();
+    (total, assignment)
+}
+
+/// A partial mapping during branch-and-bound.
+struct Partial {
+    /// g1 node → `None` unassigned, `Some(None)` deleted, `Some(Some(v))` mapped.
+    map1: Vec<Option<Option<u32>>>,
+    /// g2 node → its g1 preimage.
+    inverse: Vec<Option<u32>>,
+    /// Exact cost of everything between assigned nodes.
+    cost: u64,
+}
+
+impl Partial {
+    fn new(n1: usize, n2: usize) -> Partial {
+        Partial { map1: vec![None; n1], inverse: vec![None; n2], cost: 0 }
+    }
+}
+
+/// Exact cost added by assigning g1 node `u` to `target`: node cost, its self-loop, and every
+/// pair between `u` and already assigned g1 nodes (both directions), including g2 edges
+/// between `target` and images of assigned nodes that have no counterpart in g1.
+fn assignment_delta(g1: &Prepared, g2: &Prepared, partial: &Partial, u: usize, target: Option<u32>) -> u64 {
+    let mut cost = match target {
+        Some(v) => u64::from(g1.cost_labels[u] != g2.cost_labels[v as usize]),
+        None => 1,
+    };
+    cost += match target {
+        Some(v) => bundle_cost(g1.loop_bundle(u), g2.loop_bundle(v as usize)),
+        None => g1.loop_bundle(u).len() as u64,
+    };
+    for (neighbours, outgoing) in [(&g1.out[u], true), (&g1.inn[u], false)] {
+        for &(a, bundle) in neighbours {
+            let Some(image) = partial.map1[a as usize] else { continue };
+            let other = match (target, image) {
+                (Some(v), Some(w)) => {
+                    if outgoing {
+                        g2.bundle(v, w)
+                    } else {
+                        g2.bundle(w, v)
+                    }
+                }
+                _ => &[],
+            };
+            cost += bundle_cost(&g1.bundles[bundle], other);
+        }
+    }
+    if let Some(v) = target {
+        for (neighbours, outgoing) in [(&g2.out[v as usize], true), (&g2.inn[v as usize], false)] {
+            for &(w, bundle) in neighbours {
+                let Some(a) = partial.inverse[w as usize] else { continue };
+                let has_counterpart = if outgoing {
+                    g1.pairs.contains_key(&(u as u32, a))
+                } else {
+                    g1.pairs.contains_key(&(a, u as u32))
+                };
+                if !has_counterpart {
+                    cost += g2.bundles[bundle].len() as u64;
+                }
+            }
+        }
+    }
+    cost
+}
+
+/// Exact cost of inserting the unmatched g2 node `v` once every g1 node is assigned: the node,
+/// its self-loop, its edges to matched nodes and (counted once, from the source) to unmatched.
+fn insertion_cost(g2: &Prepared, partial: &Partial, v: usize) -> u64 {
+    let mut cost = 1 + g2.loop_bundle(v).len() as u64;
+    for &(_, bundle) in &g2.out[v] {
+        cost += g2.bundles[bundle].len() as u64;
+    }
+    for &(w, bundle) in &g2.inn[v] {
+        if partial.inverse[w as usize].is_some() {
+            cost += g2.bundles[bundle].len() as u64;
+        }
+    }
+    cost
+}
+
+/// The assignment lower bound on the cost of completing `partial`, doubled (half-edges are
+/// integers this way), with the assignment's suggested target of each remaining g1 node.
+struct AssignmentBound {
+    doubled: i64,
+    /// Remaining g1 nodes, in the matrix's row order.
+    rows: Vec<usize>,
+    /// Remaining g2 nodes, in column order.
+    columns: Vec<usize>,
+    /// Doubled cost of row i to column j (j < columns.len()) or to deletion (j = len).
+    row_costs: Vec<Vec<i64>>,
+    /// The assignment: for each row, `Some(g2 node)` or `None` (deleted).
+    suggestion: Vec<Option<u32>>,
+}
+
+fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) -> AssignmentBound {
+    let rows: Vec<usize> = (0..g1.n).filter(|&u| partial.map1[u].is_none()).collect();
+    let columns: Vec<usize> = (0..g2.n).filter(|&v| partial.inverse[v].is_none()).collect();
+    let mut remaining1 = vec![false; g1.n];
+    for &u in &rows {
+        remaining1[u] = true;
+    }
+    let mut remaining2 = vec![false; g2.n];
+    for &v in &columns {
+        remaining2[v] = true;
+    }
+    // Each remaining node's bundles to other remaining nodes, out and in: sizes and labels.
+    type Local = (Vec<u64>, Vec<u32>);
+    let local = |g: &Prepared, node: usize, remaining: &[bool], outgoing: bool| -> Local {
+        let list = if outgoing { &g.out[node] } else { &g.inn[node] };
+        let mut sizes = Vec::new();
+        let mut labels = Vec::new();
+        for &(other, bundle) in list {
+            if remaining[other as usize] {
+                sizes.push(g.bundles[bundle].len() as u64);
+                labels.extend_from_slice(&g.bundles[bundle]);
+            }
+        }
+        (sizes, labels)
+    };
+    let local1: Vec<(Local, Local)> =
+        rows.iter().map(|&u| (local(g1, u, &remaining1, true), local(g1, u, &remaining1, false))).collect();
+    let local2: Vec<(Local, Local)> =
+        columns.iter().map(|&v| (local(g2, v, &remaining2, true), local(g2, v, &remaining2, false))).collect();
+
+    let (r, c) = (rows.len(), columns.len());
+    let size = r + c;
+    const FORBIDDEN: i64 = i64::MAX / 16;
+    let mut matrix = vec![vec![FORBIDDEN; size]; size];
+    let mut row_costs = vec![vec![0i64; c + 1]; r];
+    for (i, &u) in rows.iter().enumerate() {
+        for (j, &v) in columns.iter().enumerate() {
+            let exact = assignment_delta(g1, g2, partial, u, Some(v as u32)) as i64;
+            let ((out_a, out_la), (in_a, in_la)) = &local1[i];
+            let ((out_b, out_lb), (in_b, in_lb)) = &local2[j];
+            let half = local_bound(&mut out_a.clone(), &mut out_b.clone(), &mut out_la.clone(), &mut out_lb.clone())
+                + local_bound(&mut in_a.clone(), &mut in_b.clone(), &mut in_la.clone(), &mut in_lb.clone());
+            let value = 2 * exact + half as i64;
+            matrix[i][j] = value;
+            row_costs[i][j] = value;
+        }
+        let ((out_a, _), (in_a, _)) = &local1[i];
+        let deletion = 2 * assignment_delta(g1, g2, partial, u, None) as i64
+            + (out_a.iter().sum::<u64>() + in_a.iter().sum::<u64>()) as i64;
+        matrix[i][c + i] = deletion;
+        row_costs[i][c] = deletion;
+    }
+    for (j, &v) in columns.iter().enumerate() {
+        // Inserting v: the node, its loop, edges to images of assigned nodes, half of the rest.
+        let mut exact = 1 + g2.loop_bundle(v).len() as u64;
+        for (list, _) in [(&g2.out[v], true), (&g2.inn[v], false)] {
+            for &(w, bundle) in list {
+                if partial.inverse[w as usize].is_some() {
+                    exact += g2.bundles[bundle].len() as u64;
+                }
+            }
+        }
+        let ((out_b, _), (in_b, _)) = &local2[j];
+        let half = out_b.iter().sum::<u64>() + in_b.iter().sum::<u64>();
+        matrix[r + j][j] = 2 * exact as i64 + half as i64;
+        for k in 0..r {
+            matrix[r + j][c + k] = 0;
+        }
+    }
+    let (total, assignment) = hungarian(&matrix);
+    let suggestion = (0..r).map(|i| (assignment[i] < c).then(|| columns[assignment[i]] as u32)).collect();
+    AssignmentBound { doubled: total, rows, columns, row_costs, suggestion }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Upper bounds: structural matching and local search.
+
+/// Colour refinement (3 rounds of label + sorted neighbour colours), then nodes paired by equal
+/// colour at the finest level that matches, in index order; leftovers paired in index order.
+fn structural_mapping(g1: &Prepared, g2: &Prepared) -> Vec<Option<u32>> {
+    const ROUNDS: usize = 3;
+    let mut colours1: Vec<Vec<u32>> = vec![g1.hint_labels.clone()];
+    let mut colours2: Vec<Vec<u32>> = vec![g2.hint_labels.clone()];
+    let mut table: HashMap<Vec<u32>, u32> = HashMap::new();
+    for _ in 0..ROUNDS {
+        let refine = |g: &Prepared, previous: &[u32], table: &mut HashMap<Vec<u32>, u32>| -> Vec<u32> {
+            (0..g.n)
+                .map(|u| {
+                    let mut signature = vec![previous[u]];
+                    let mut out: Vec<(u32, Vec<u32>)> =
+                        g.out[u].iter().map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone())).collect();
+                    let mut inn: Vec<(u32, Vec<u32>)> =
+                        g.inn[u].iter().map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone())).collect();
+                    out.sort();
+                    inn.sort();
+                    let loop_labels = g.loops[u].map(|b| g.hint_bundles[b].clone()).unwrap_or_default();
+                    signature.push(u32::MAX);
+                    signature.extend(loop_labels);
+                    for (marker, list) in [(u32::MAX - 1, out), (u32::MAX - 2, inn)] {
+                        signature.push(marker);
+                        for (colour, labels) in list {
+                            signature.push(colour);
+                            signature.extend(labels);
+                            signature.push(u32::MAX - 3);
+                        }
+                    }
+                    let next = table.len() as u32;
+                    *table.entry(signature).or_insert(next)
+                })
+                .collect()
+        };
+        let next1 = refine(g1, colours1.last().map(Vec::as_slice).unwrap_or(&[]), &mut table);
+        let next2 = refine(g2, colours2.last().map(Vec::as_slice).unwrap_or(&[]), &mut table);
+        colours1.push(next1);
+        colours2.push(next2);
+    }
+    let mut mapping: Vec<Option<u32>> = vec![None; g1.n];
+    let mut assigned1 = vec![false; g1.n];
+    let mut assigned2 = vec![false; g2.n];
+    for level in (0..colours1.len()).rev() {
+        let mut by_colour: HashMap<u32, Vec<usize>> = HashMap::new();
+        for v in 0..g2.n {
+            if !assigned2[v] {
+                by_colour.entry(colours2[level][v]).or_default().push(v);
+            }
+        }
+        let mut cursor: HashMap<u32, usize> = HashMap::new();
+        for u in 0..g1.n {
+            if assigned1[u] {
+                continue;
+            }
+            let colour = colours1[level][u];
+            let Some(candidates) = by_colour.get(&colour) else { continue };
+            let position = cursor.entry(colour).or_insert(0);
+            if let Some(&v) = candidates.get(*position) {
+                *position += 1;
+                mapping[u] = Some(v as u32);
+                assigned1[u] = true;
+                assigned2[v] = true;
+            }
+        }
+    }
+    let mut free2 = (0..g2.n).filter(|&v| !assigned2[v]);
+    for u in 0..g1.n {
+        if !assigned1[u] {
+            mapping[u] = free2.next().map(|v| v as u32);
+        }
+    }
+    mapping
+}
+
+/// First-improvement local search over relocations (a g1 node to a free g2 node or to
+/// deletion) and swaps of two g1 nodes' images, within `evaluations` cost evaluations.
+fn local_search(g1: &Prepared, g2: &Prepared, mapping: &mut Vec<Option<u32>>, cost: &mut u64, evaluations: usize) {
+    let mut budget = evaluations;
+    let mut improved = true;
+    while improved && budget > 0 {
+        improved = false;
+        let mut used = vec![false; g2.n];
+        for v in mapping.iter().flatten() {
+            used[*v as usize] = true;
+        }
+        let free: Vec<Option<u32>> =
+            (0..g2.n).filter(|&v| !used[v]).map(|v| Some(v as u32)).chain(std::iter::once(None)).collect();
+        'moves: for u in 0..g1.n {
+            for &target in &free {
+                if budget == 0 {
+                    break 'moves;
+                }
+                if target == mapping[u] {
+                    continue;
+                }
+                budget -= 1;
+                let previous = mapping[u];
+                mapping[u] = target;
+                let candidate = mapping_cost_prepared(g1, g2, mapping);
+                if candidate < *cost {
+                    *cost = candidate;
+                    improved = true;
+                    break 'moves;
+                }
+                mapping[u] = previous;
+            }
+            for w in (u + 1)..g1.n {
+                if budget == 0 {
+                    break 'moves;
+                }
+                if mapping[u] == mapping[w] {
+                    continue;
+                }
+                budget -= 1;
+                mapping.swap(u, w);
+                let candidate = mapping_cost_prepared(g1, g2, mapping);
+                if candidate < *cost {
+                    *cost = candidate;
+                    improved = true;
+                    break 'moves;
+                }
+                mapping.swap(u, w);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Branch and bound.
+
+struct Search<'a> {
+    g1: &'a Prepared,
+    g2: &'a Prepared,
+    best_cost: u64,
+    best_mapping: Vec<Option<u32>>,
+    expansions: u64,
+    budget: u64,
+    exhausted: bool,
+    /// Lower bound of the root; the global lower bound when the budget runs out.
+    root_bound: u64,
+}
+
+impl Search<'_> {
+    /// Depth-first branch-and-bound below `partial`; the next g1 node is the remaining one with
+    /// the fewest good candidates (the smallest assignment row).
+    fn explore(&mut self, partial: &mut Partial, depth: usize) {
+        if self.expansions >= self.budget {
+            self.exhausted = true;
+            return;
+        }
+        self.expansions += 1;
+        let bound = assignment_bound(self.g1, self.g2, partial);
+        let lower = partial.cost + (bound.doubled.max(0) as u64).div_ceil(2);
+        if depth == 0 {
+            self.root_bound = self.root_bound.max(lower);
+        }
+        if lower >= self.best_cost {
+            return;
+        }
+        // The assignment is itself a complete mapping: an upper bound for free.
+        let mut completed: Vec<Option<u32>> = partial.map1.iter().map(|m| m.flatten()).collect();
+        for (i, &u) in bound.rows.iter().enumerate() {
+            completed[u] = bound.suggestion[i];
+        }
+        let completed_cost = mapping_cost_prepared(self.g1, self.g2, &completed);
+        if completed_cost < self.best_cost {
+            self.best_cost = completed_cost;
+            self.best_mapping = completed;
+            if lower >= self.best_cost {
+                return;
+            }
+        }
+        if bound.rows.is_empty() {
+            // Every g1 node assigned: the rest is insertions, already exact in `lower`.
+            return;
+        }
+        // Branch on the remaining g1 node whose best and second-best options differ most.
+        let mut branch_row = 0;
+        let mut best_regret = i64::MIN;
+        for (i, costs) in bound.row_costs.iter().enumerate() {
+            let mut sorted = costs.clone();
+            sorted.sort_unstable();
+            let regret = sorted.get(1).copied().unwrap_or(0) - sorted[0];
+            if regret > best_regret {
+                best_regret = regret;
+                branch_row = i;
+            }
+        }
+        let u = bound.rows[branch_row];
+        let mut options: Vec<(i64, Option<u32>)> = bound
+            .columns
+            .iter()
+            .enumerate()
+            .map(|(j, &v)| (bound.row_costs[branch_row][j], Some(v as u32)))
+            .collect();
+        options.push((bound.row_costs[branch_row][bound.columns.len()], None));
+        let suggested = bound.suggestion[branch_row];
+        options.sort_by_key(|&(cost, target)| (target != suggested, cost));
+        for (_, target) in options {
+            let delta = assignment_delta(self.g1, self.g2, partial, u, target);
+            if partial.cost + delta >= self.best_cost {
+                continue;
+            }
+            partial.map1[u] = Some(target);
+            if let Some(v) = target {
+                partial.inverse[v as usize] = Some(u as u32);
+            }
+            partial.cost += delta;
+            if partial.map1.iter().all(Option::is_some) {
+                // Complete: add insertions of unmatched g2 nodes.
+                let insertions: u64 = (0..self.g2.n)
+                    .filter(|&v| partial.inverse[v].is_none())
+                    .map(|v| insertion_cost(self.g2, partial, v))
+                    .sum();
+                let total = partial.cost + insertions;
+                if total < self.best_cost {
+                    self.best_cost = total;
+                    self.best_mapping = partial.map1.iter().map(|m| m.flatten()).collect();
+                }
+            } else {
+                self.explore(partial, depth + 1);
+            }
+            partial.cost -= delta;
+            partial.map1[u] = None;
+            if let Some(v) = target {
+                partial.inverse[v as usize] = None;
+            }
+            if self.exhausted {
+                return;
+            }
+        }
+    }
+}
+
+/// The graph edit distance between `g1` and `g2`, proved where possible within the budget.
+pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
+    let mut nodes = Interner { ids: HashMap::new() };
+    let mut edges = Interner { ids: HashMap::new() };
+    let p1 = Prepared::new(g1, options.labeled, &mut nodes, &mut edges);
+    let p2 = Prepared::new(g2, options.labeled, &mut nodes, &mut edges);
+
+    let mut lower = multiset_lower_bound(&p1, &p2);
+    let mut mapping = structural_mapping(&p1, &p2);
+    let mut upper = mapping_cost_prepared(&p1, &p2, &mapping);
+    let total_nodes = p1.n + p2.n;
+    let mut expansions = 0;
+
+    if lower < upper && total_nodes <= ASSIGNMENT_LIMIT {
+        let root = assignment_bound(&p1, &p2, &Partial::new(p1.n, p2.n));
+        expansions += 1;
+        lower = lower.max((root.doubled.max(0) as u64).div_ceil(2));
+        let assigned: Vec<Option<u32>> = root.suggestion.clone();
+        let cost = mapping_cost_prepared(&p1, &p2, &assigned);
+        if cost < upper {
+            upper = cost;
+            mapping = assigned;
+        }
+    }
+    if lower < upper {
+        let evaluations = if total_nodes <= SEARCH_LIMIT { 20_000 } else { 2_000 };
+        local_search(&p1, &p2, &mut mapping, &mut upper, evaluations);
+    }
+    if lower < upper && total_nodes <= SEARCH_LIMIT && options.budget > 0 {
+        let mut search = Search {
+            g1: &p1,
+            g2: &p2,
+            best_cost: upper,
+            best_mapping: mapping.clone(),
+            expansions: 0,
+            budget: options.budget,
+            exhausted: false,
+            root_bound: lower,
+        };
+        search.explore(&mut Partial::new(p1.n, p2.n), 0);
+        expansions += search.expansions;
+        upper = search.best_cost;
+        mapping = search.best_mapping;
+        lower = if search.exhausted { search.root_bound.min(upper) } else { upper };
+    }
+    let lower = lower.min(upper);
+    GedResult {
+        bounds: GedBounds { ged: upper, exact: lower == upper, lower, upper },
+        mapping: mapping.into_iter().map(|m| m.map(|v| v as usize)).collect(),
+        expansions: expansions.max(1),
+    }
+}
+
+/// The exact GED by enumerating every node mapping (each g1 node to an unused g2 node or
+/// deleted). Exponential: a reference for tests on graphs of a few nodes, nothing else.
+pub fn brute_force_ged(g1: &Graph, g2: &Graph, labeled: bool) -> u64 {
+    let mut nodes = Interner { ids: HashMap::new() };
+    let mut edges = Interner { ids: HashMap::new() };
+    let p1 = Prepared::new(g1, labeled, &mut nodes, &mut edges);
+    let p2 = Prepared::new(g2, labeled, &mut nodes, &mut edges);
+    let mut mapping: Vec<Option<u32>> = vec![None; p1.n];
+    let mut used = vec![false; p2.n];
+    let mut best = u64::MAX;
+    fn enumerate(
+        p1: &Prepared,
+        p2: &Prepared,
+        u: usize,
+        mapping: &mut Vec<Option<u32>>,
+        used: &mut Vec<bool>,
+        best: &mut u64,
+    ) {
+        if u == p1.n {
+            *best = (*best).min(mapping_cost_prepared(p1, p2, mapping));
+            return;
+        }
+        mapping[u] = None;
+        enumerate(p1, p2, u + 1, mapping, used, best);
+        for v in 0..p2.n {
+            if !used[v] {
+                used[v] = true;
+                mapping[u] = Some(v as u32);
+                enumerate(p1, p2, u + 1, mapping, used, best);
+                used[v] = false;
+            }
+        }
+        mapping[u] = None;
+    }
+    enumerate(&p1, &p2, 0, &mut mapping, &mut used, &mut best);
+    best
+}

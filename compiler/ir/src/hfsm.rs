@@ -1,0 +1,239 @@
+//! The HFSM target (SPEC §3.4): Colledanchise & Ögren's hierarchical state machine that mimics
+//! the BT. Every BT node is a container with the outcomes Running, Success and Failure; a
+//! Sequence or Fallback container wires its children's outcomes to the next child or to its
+//! own outcomes, exactly as the BT semantics say, so ticking it behaves like the BT.
+//!
+//! Two views: the nested [`Container`]s (what the runtime executes and SCXML nests), and the
+//! flattened multigraph ([`FlatHfsm`]) the paper counts for metrics (17 vertices / 44 edges for
+//! the baseline).
+
+use petgraph::graph::DiGraph;
+use policyc_syntax::Span;
+use serde::Serialize;
+
+use crate::bt::NodeId;
+pub use crate::fsm::Outcome;
+use crate::model::{GroundAction, GroundAtom, Model};
+
+/// Index of a container in [`Hfsm::containers`]; equal to the index of the BT node it mimics
+/// (containers are in the BT's pre-order, the root is 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct ContainerId(pub u32);
+
+impl ContainerId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ContainerKind {
+    /// Children in order; Success → next child, the last child's Success → Success;
+    /// Failure and Running → the container's own outcome.
+    Sequence,
+    /// Children in order; Failure → next child, the last child's Failure → Failure;
+    /// Success and Running → the container's own outcome.
+    Fallback,
+    /// A leaf that checks a condition: Success or Failure, never Running.
+    Condition(GroundAtom),
+    /// A leaf that runs a skill: Running, Success or Failure.
+    Action(GroundAction),
+}
+
+impl ContainerKind {
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            ContainerKind::Sequence => "Sequence",
+            ContainerKind::Fallback => "Fallback",
+            ContainerKind::Condition(_) => "Condition",
+            ContainerKind::Action(_) => "Action",
+        }
+    }
+
+    pub fn is_leaf(&self) -> bool {
+        matches!(self, ContainerKind::Condition(_) | ContainerKind::Action(_))
+    }
+
+    /// The outcomes a container of this kind can report (a Condition never reports Running).
+    pub fn outcomes(&self) -> &'static [Outcome] {
+        match self {
+            ContainerKind::Condition(_) => &[Outcome::Success, Outcome::Failure],
+            _ => &Outcome::ALL,
+        }
+    }
+}
+
+/// Where a child's outcome leads inside its parent container.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WireTarget {
+    /// Enter the parent's child at this position.
+    Child(usize),
+    /// The parent reports this outcome.
+    Exit(Outcome),
+}
+
+/// One transition inside a container: child at position `child` reported `outcome`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub struct Wire {
+    pub child: usize,
+    pub outcome: Outcome,
+    pub target: WireTarget,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Container {
+    /// Unique within the HFSM: `Sequence#3`, `Fallback#0` for control containers (the number is
+    /// the container id), the atom or action for leaves (`RobotAt(cube)`, `MoveTo(cube)`), with
+    /// `#id` appended when a leaf's name repeats.
+    pub name: String,
+    pub kind: ContainerKind,
+    pub children: Vec<ContainerId>,
+    pub parent: Option<ContainerId>,
+    /// For control containers: every (child, outcome) pair the child can report, in child then
+    /// Running/Success/Failure order. Empty for leaves. Execution enters child 0 first.
+    pub wiring: Vec<Wire>,
+    /// The BT node this container mimics.
+    pub bt_node: NodeId,
+    pub span: Span,
+}
+
+impl Container {
+    /// Where `outcome` of the child at `position` leads.
+    pub fn maybe_wire(&self, position: usize, outcome: Outcome) -> Option<WireTarget> {
+        self.wiring.iter().find(|w| w.child == position && w.outcome == outcome).map(|w| w.target)
+    }
+}
+
+/// A vertex of the flattened multigraph.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FlatVertex {
+    /// One per container (BT node).
+    Container(ContainerId),
+    /// The root's Running / Success / Failure outcome.
+    RootOutcome(Outcome),
+}
+
+/// What an edge of the flattened multigraph stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlatEdgeKind {
+    /// A control container enters its first child.
+    Entry,
+    /// The source reports this outcome.
+    Outcome(Outcome),
+}
+
+impl FlatEdgeKind {
+    /// `entry`, `running`, `success`, `failure`: the edge label of labeled GED and emitters.
+    pub fn name(self) -> &'static str {
+        match self {
+            FlatEdgeKind::Entry => "entry",
+            FlatEdgeKind::Outcome(outcome) => outcome.name(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct FlatEdge {
+    pub kind: FlatEdgeKind,
+    /// The BT node whose container the edge leaves.
+    pub bt_node: NodeId,
+    pub span: Span,
+}
+
+/// The paper's graph view of the HFSM (SPEC §3.4 "graph convention"): one vertex per container
+/// plus 3 root outcomes; an Action has 3 outcome edges, a Condition 2, a control container 3
+/// plus an entry edge to its first child; an outcome edge goes to the next sibling when the
+/// parent continues with it, else to the parent's vertex (the root's to its outcome vertex).
+/// A directed multigraph: an Action that is a Sequence's last child has 3 parallel edges to it.
+#[derive(Clone, Debug)]
+pub struct FlatHfsm {
+    pub graph: DiGraph<FlatVertex, FlatEdge>,
+}
+
+/// The HFSM target.
+#[derive(Clone, Debug)]
+pub struct Hfsm {
+    pub task: String,
+    /// In the BT's pre-order: `containers[i]` mimics BT node `i`.
+    pub containers: Vec<Container>,
+    pub flat: FlatHfsm,
+}
+
+impl Hfsm {
+    pub const ROOT: ContainerId = ContainerId(0);
+
+    pub fn container(&self, id: ContainerId) -> &Container {
+        &self.containers[id.index()]
+    }
+
+    /// `Fallback`, `Action MoveTo(cube)`: the vertex label of labeled GED, like the BT's.
+    pub fn container_label(&self, model: &Model, id: ContainerId) -> String {
+        let container = self.container(id);
+        match &container.kind {
+            ContainerKind::Sequence | ContainerKind::Fallback => container.kind.kind_name().to_string(),
+            ContainerKind::Condition(atom) => format!("Condition {}", model.atom_name(atom)),
+            ContainerKind::Action(action) => format!("Action {}", model.action_name(action)),
+        }
+    }
+
+    /// `Outcome Running`, or the container label: the label of a flattened-graph vertex.
+    pub fn vertex_label(&self, model: &Model, vertex: FlatVertex) -> String {
+        match vertex {
+            FlatVertex::Container(id) => self.container_label(model, id),
+            FlatVertex::RootOutcome(outcome) => format!("Outcome {}", outcome.name()),
+        }
+    }
+
+    /// One tick of the whole machine from the root: enter containers along the wiring, ask
+    /// `leaf` for the outcome of every leaf entered, and return the root's outcome. Leaves are
+    /// entered in the order the BT would tick them. Iterative and bounded: wires only move
+    /// forward, so each container is entered at most once per tick.
+    pub fn tick(&self, leaf: &mut dyn FnMut(ContainerId, &Container) -> Outcome) -> Outcome {
+        if self.containers.is_empty() {
+            return Outcome::Failure;
+        }
+        // Stack of (container, position of the child being run).
+        let mut stack: Vec<(ContainerId, usize)> = Vec::new();
+        let mut current = Hfsm::ROOT;
+        let bound = self.containers.len() * 2 + 2;
+        for _ in 0..bound {
+            let container = self.container(current);
+            // Descend to a leaf (or to an empty control container, which fails like a BT node
+            // with no children would not be generated).
+            let mut outcome = if container.kind.is_leaf() {
+                leaf(current, container)
+            } else if container.children.is_empty() {
+                match container.kind {
+                    ContainerKind::Sequence => Outcome::Success,
+                    _ => Outcome::Failure,
+                }
+            } else {
+                stack.push((current, 0));
+                current = container.children[0];
+                continue;
+            };
+            // Propagate the outcome up through the wiring until a container enters a child.
+            loop {
+                let Some((parent, position)) = stack.pop() else {
+                    return outcome;
+                };
+                let parent_container = self.container(parent);
+                match parent_container.maybe_wire(position, outcome) {
+                    Some(WireTarget::Child(next)) if next < parent_container.children.len() => {
+                        stack.push((parent, next));
+                        current = parent_container.children[next];
+                        break;
+                    }
+                    Some(WireTarget::Exit(exit)) => outcome = exit,
+                    // A leaf reported an outcome its container does not wire (a Condition
+                    // saying Running): treat it as the parent's own outcome.
+                    _ => {}
+                }
+            }
+        }
+        Outcome::Failure
+    }
+}

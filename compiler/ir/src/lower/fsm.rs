@@ -1,0 +1,314 @@
+//! BT → fault-tolerant FSM (SPEC §3.2) and BT → sequential FSM (§3.3).
+//!
+//! The steps are the nominal plan; the SELECTOR's guards are the BT's own reach formulas
+//! ([`super::reach`]), so the SELECTOR picks exactly the action the BT would tick; connected
+//! states come from the subtrees of `always` goals, alternatives from second and later
+//! achievers of a Fallback.
+
+use std::collections::{HashMap, HashSet};
+
+use crate::bt::{Bt, NodeId, NodeKind};
+use crate::fsm::{
+    Formula, Fsm, GuardId, FsmFlavor, GuardRole, Guards, NominalPlan, Outcome, State, StateId, StateKind, Transition, Trigger,
+};
+use crate::model::{GoalKind, GroundAction, Model};
+
+use super::reach::ReachFormulas;
+use super::simulate::nominal_plan;
+
+/// The Action node a Fallback child runs last: the child itself, or a Sequence's last child.
+fn body_action(bt: &Bt, child: NodeId) -> Option<NodeId> {
+    let node = bt.node(child);
+    match node.kind {
+        NodeKind::Action(_) => Some(child),
+        NodeKind::Sequence => {
+            let last = *node.children.last()?;
+            matches!(bt.node(last).kind, NodeKind::Action(_)).then_some(last)
+        }
+        _ => None,
+    }
+}
+
+fn action_of(bt: &Bt, node: NodeId) -> Option<&GroundAction> {
+    match &bt.node(node).kind {
+        NodeKind::Action(action) => Some(action),
+        _ => None,
+    }
+}
+
+/// Builds states with unique names.
+struct StateTable<'a> {
+    bt: &'a Bt,
+    model: &'a Model,
+    states: Vec<State>,
+    name_counts: HashMap<String, usize>,
+}
+
+impl<'a> StateTable<'a> {
+    fn add(&mut self, kind: StateKind, bt_node: NodeId) -> StateId {
+        let base = match kind.action() {
+            Some(action) => self.model.action_name(action),
+            None => match kind {
+                StateKind::Selector => "SELECTOR".to_string(),
+                _ => "SUCCESS".to_string(),
+            },
+        };
+        let count = self.name_counts.entry(base.clone()).or_insert(0);
+        *count += 1;
+        let name = if *count == 1 { base } else { format!("{base}#{count}") };
+        let span = self.bt.nodes.get(bt_node.index()).map(|n| n.span).unwrap_or_default();
+        self.states.push(State { name, kind, bt_node, span });
+        StateId(self.states.len() as u32 - 1)
+    }
+}
+
+/// Alternatives of each Fallback's primary achiever: primary Action node → later Action nodes.
+fn alternatives_by_primary(bt: &Bt) -> HashMap<NodeId, Vec<NodeId>> {
+    let mut out: HashMap<NodeId, Vec<NodeId>> = HashMap::new();
+    for node in &bt.nodes {
+        if node.kind != NodeKind::Fallback {
+            continue;
+        }
+        let achievers: Vec<NodeId> = node.children.iter().filter_map(|&c| body_action(bt, c)).collect();
+        if let Some((&primary, rest)) = achievers.split_first() {
+            if !rest.is_empty() {
+                out.insert(primary, rest.to_vec());
+            }
+        }
+    }
+    out
+}
+
+/// Where a state's Success and Failure lead, before alternatives are wired in.
+struct PendingState {
+    id: StateId,
+    on_success: StateId,
+}
+
+/// Whether some valuation makes `guard` true: decided by enumeration when it reads at most 16
+/// conditions, assumed otherwise (an extra recovery state is harmless, a missing one is not).
+fn maybe_satisfiable(guards: &Guards, guard: GuardId) -> bool {
+    if guard == Guards::FALSE {
+        return false;
+    }
+    if matches!(guards.formula(guard), Formula::Const(true) | Formula::Atom(_) | Formula::Not(_)) {
+        return true;
+    }
+    let atoms: Vec<_> = guards.atoms(guard).into_iter().collect();
+    if atoms.len() > 16 {
+        return true;
+    }
+    (0..1u32 << atoms.len()).any(|bits| {
+        guards.holds(guard, &mut |atom| atoms.iter().position(|a| a == atom).is_some_and(|i| bits >> i & 1 == 1))
+    })
+}
+
+/// Lower a BT to the fault-tolerant FSM of SPEC §3.2.
+pub fn lower_fsm(bt: &Bt, model: &Model) -> Fsm {
+    let plan = nominal_plan(bt, model);
+    lower_fsm_with_plan(bt, model, plan)
+}
+
+/// [`lower_fsm`] with a nominal plan computed elsewhere (tests corrupt or inspect it).
+pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
+    let reach = ReachFormulas::of_bt(bt);
+    let alternatives = alternatives_by_primary(bt);
+    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::new() };
+    if bt.is_empty() {
+        let guards = Guards::new();
+        let selector = table.add(StateKind::Selector, NodeId(0));
+        return Fsm {
+            task: bt.task.clone(),
+            flavor: FsmFlavor::FaultTolerant,
+            states: table.states,
+            transitions: Vec::new(),
+            guards,
+            initial: selector,
+            plan,
+        };
+    }
+
+    // States, in output order: each step followed by its alternatives, then connected states.
+    let mut steps: Vec<StateId> = Vec::new();
+    let mut alternative_chain: HashMap<StateId, Vec<StateId>> = HashMap::new();
+    let mut add_with_alternatives = |table: &mut StateTable, kind: StateKind, node: NodeId| -> StateId {
+        let id = table.add(kind, node);
+        let mut chain = Vec::new();
+        let mut primary = id;
+        for &alternative in alternatives.get(&node).map(Vec::as_slice).unwrap_or(&[]) {
+            let Some(action) = action_of(bt, alternative) else { continue };
+            let alt = table.add(StateKind::Alternative { action: action.clone(), primary }, alternative);
+            chain.push(alt);
+            primary = alt;
+        }
+        if !chain.is_empty() {
+            alternative_chain.insert(id, chain);
+        }
+        id
+    };
+    for (index, &node) in plan.steps.iter().enumerate() {
+        let Some(action) = action_of(bt, node) else { continue };
+        let id = add_with_alternatives(&mut table, StateKind::Step { action: action.clone(), index }, node);
+        steps.push(id);
+    }
+    // Recovery steps: actions the BT can tick that the nominal run never reached (a chattering
+    // plan, or a pre-condition made true as a side effect). Without them the SELECTOR could not
+    // resume where the BT would; with a complete plan there are none.
+    let recovery_from = steps.len();
+    let in_plan: HashSet<NodeId> = plan.steps.iter().copied().collect();
+    let in_always: HashSet<NodeId> = bt
+        .goals
+        .iter()
+        .filter(|g| g.kind == GoalKind::Always)
+        .flat_map(|g| bt.descendants(g.subtree))
+        .collect();
+    let alternative_nodes: HashSet<NodeId> = alternatives.values().flatten().copied().collect();
+    for (index, node) in bt.nodes.iter().enumerate() {
+        let id = NodeId(index as u32);
+        let NodeKind::Action(action) = &node.kind else { continue };
+        if in_plan.contains(&id) || in_always.contains(&id) || alternative_nodes.contains(&id) {
+            continue;
+        }
+        if !maybe_satisfiable(&reach.guards, reach.reach_of(id)) {
+            continue;
+        }
+        let kind = StateKind::Step { action: action.clone(), index: steps.len() };
+        let state = add_with_alternatives(&mut table, kind, id);
+        steps.push(state);
+    }
+    // Connected states: the reachable actions of each `always` goal's subtree, in goal order.
+    let mut connected: Vec<(StateId, usize)> = Vec::new();
+    let always_goals = bt.goals.iter().filter(|g| g.kind == GoalKind::Always);
+    for (priority, goal) in always_goals.enumerate() {
+        for node in bt.descendants(goal.subtree) {
+            let Some(action) = action_of(bt, node) else { continue };
+            if reach.reach_of(node) == Guards::FALSE {
+                continue;
+            }
+            let kind = StateKind::Connected { action: action.clone(), goal: goal.atom.clone(), priority };
+            let id = add_with_alternatives(&mut table, kind, node);
+            connected.push((id, priority));
+        }
+    }
+    let selector = table.add(StateKind::Selector, Bt::ROOT);
+    let success = table.add(StateKind::Success, Bt::ROOT);
+    let states = table.states;
+
+    // Where each runnable state's Success leads.
+    let mut pending: Vec<PendingState> = Vec::new();
+    for (i, &step) in steps.iter().enumerate() {
+        let on_success = if i >= recovery_from {
+            selector
+        } else if i + 1 < recovery_from {
+            steps[i + 1]
+        } else {
+            success
+        };
+        pending.push(PendingState { id: step, on_success });
+    }
+    for &(id, _) in &connected {
+        pending.push(PendingState { id, on_success: selector });
+    }
+
+    let ReachFormulas { guards, reach: reach_of_node, success: success_of_node, .. } = reach;
+    let root_span = bt.node(Bt::ROOT).span;
+    let state_priority = |id: StateId| -> Option<usize> {
+        match states[id.index()].kind {
+            StateKind::Connected { priority, .. } => Some(priority),
+            _ => None,
+        }
+    };
+    let mut transitions: Vec<Transition> = Vec::new();
+    let preemptions_from = |source: StateId, transitions: &mut Vec<Transition>| {
+        let own = state_priority(source);
+        for &(target, priority) in &connected {
+            if own.is_some_and(|own| priority >= own) {
+                continue;
+            }
+            let node = states[target.index()].bt_node;
+            transitions.push(Transition {
+                source,
+                target,
+                trigger: Trigger::Guard { guard: reach_of_node[node.index()], role: GuardRole::Preempt },
+                bt_node: node,
+                span: states[target.index()].span,
+            });
+        }
+    };
+    let outcome = |source: StateId, target: StateId, outcome: Outcome| {
+        let state = &states[source.index()];
+        Transition { source, target, trigger: Trigger::Outcome(outcome), bt_node: state.bt_node, span: state.span }
+    };
+    for entry in &pending {
+        let chain = alternative_chain.get(&entry.id).map(Vec::as_slice).unwrap_or(&[]);
+        let mut runners = vec![entry.id];
+        runners.extend_from_slice(chain);
+        for (i, &runner) in runners.iter().enumerate() {
+            preemptions_from(runner, &mut transitions);
+            transitions.push(outcome(runner, runner, Outcome::Running));
+            transitions.push(outcome(runner, entry.on_success, Outcome::Success));
+            let on_failure = runners.get(i + 1).copied().unwrap_or(selector);
+            transitions.push(outcome(runner, on_failure, Outcome::Failure));
+        }
+    }
+    preemptions_from(selector, &mut transitions);
+    transitions.push(outcome(selector, selector, Outcome::Running));
+    transitions.push(Transition {
+        source: selector,
+        target: success,
+        trigger: Trigger::Guard { guard: success_of_node[Bt::ROOT.index()], role: GuardRole::Done },
+        bt_node: Bt::ROOT,
+        span: root_span,
+    });
+    for &step in &steps {
+        let node = states[step.index()].bt_node;
+        transitions.push(Transition {
+            source: selector,
+            target: step,
+            trigger: Trigger::Guard { guard: reach_of_node[node.index()], role: GuardRole::Select },
+            bt_node: node,
+            span: states[step.index()].span,
+        });
+    }
+    // Group by source, keeping each source's check order (a stable sort).
+    transitions.sort_by_key(|t| t.source);
+
+    Fsm { task: bt.task.clone(), flavor: FsmFlavor::FaultTolerant, states, transitions, guards, initial: selector, plan }
+}
+
+/// Lower a BT to the sequential FSM of SPEC §3.3: the nominal plan's steps and SUCCESS, each
+/// step's `Success` leading to the next. Running stays in the state; any other outcome ends
+/// the run (there is no transition for it).
+pub fn lower_seq_fsm(bt: &Bt, model: &Model) -> Fsm {
+    let plan = nominal_plan(bt, model);
+    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::new() };
+    let mut steps = Vec::new();
+    for (index, &node) in plan.steps.iter().enumerate() {
+        let Some(action) = action_of(bt, node) else { continue };
+        steps.push(table.add(StateKind::Step { action: action.clone(), index }, node));
+    }
+    let root = if bt.is_empty() { NodeId(0) } else { Bt::ROOT };
+    let success = table.add(StateKind::Success, root);
+    let states = table.states;
+    let mut transitions = Vec::new();
+    for (i, &step) in steps.iter().enumerate() {
+        let state = &states[step.index()];
+        transitions.push(Transition {
+            source: step,
+            target: steps.get(i + 1).copied().unwrap_or(success),
+            trigger: Trigger::Outcome(Outcome::Success),
+            bt_node: state.bt_node,
+            span: state.span,
+        });
+    }
+    let initial = steps.first().copied().unwrap_or(success);
+    Fsm {
+        task: bt.task.clone(),
+        flavor: FsmFlavor::Sequential,
+        states,
+        transitions,
+        guards: Guards::new(),
+        initial,
+        plan,
+    }
+}

@@ -1,0 +1,14 @@
+//! Lowerings from the backchained BT to the other targets: the fault-tolerant FSM (SPEC §3.2),
+//! the sequential FSM (§3.3) and the HFSM (§3.4).
+//!
+//! `simulate` runs the BT symbolically (the nominal plan, memoryless ticks); `reach` derives the
+//! formulas that say when the BT ticks a node, which become the SELECTOR's guards.
+
+mod fsm;
+mod hfsm;
+pub mod reach;
+pub mod simulate;
+
+pub use fsm::{lower_fsm, lower_fsm_with_plan, lower_seq_fsm};
+pub use hfsm::lower_hfsm;
+pub use simulate::{nominal_plan, tick_memoryless, AtomTable, TickResult};

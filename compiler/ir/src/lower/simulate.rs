@@ -1,0 +1,434 @@
+//! Symbolic execution of a BT under the assumptions of SPEC §3.2: every action returns Running
+//! when ticked, and (for the nominal plan) succeeds and applies its declared effects.
+//!
+//! Two tick functions: [`tick_memoryless`], the plain recursive definition `verify` uses, and
+//! [`IncrementalTicker`], which re-evaluates only the subtrees whose conditions changed so that
+//! simulating the nominal plan of a 10k-goal task stays linear. Tests check they agree.
+
+use std::collections::{BTreeSet, HashMap, HashSet};
+
+use crate::bt::{Bt, NodeId, NodeKind};
+use crate::fsm::{NominalPlan, Outcome, PlanEnd};
+use crate::model::{GoalKind, GroundAtom, Model, PatternArg};
+
+/// The ground conditions a BT reads, densely numbered in pre-order of first appearance.
+#[derive(Clone, Debug, Default)]
+pub struct AtomTable {
+    pub atoms: Vec<GroundAtom>,
+    index: HashMap<GroundAtom, usize>,
+}
+
+impl AtomTable {
+    /// Every Condition atom of the BT and every goal atom.
+    pub fn of_bt(bt: &Bt) -> AtomTable {
+        let mut table = AtomTable::default();
+        for node in &bt.nodes {
+            if let NodeKind::Condition(atom) = &node.kind {
+                table.insert(atom);
+            }
+        }
+        for goal in &bt.goals {
+            table.insert(&goal.atom);
+        }
+        table
+    }
+
+    fn insert(&mut self, atom: &GroundAtom) -> usize {
+        if let Some(&i) = self.index.get(atom) {
+            return i;
+        }
+        self.atoms.push(atom.clone());
+        self.index.insert(atom.clone(), self.atoms.len() - 1);
+        self.atoms.len() - 1
+    }
+
+    pub fn maybe_index(&self, atom: &GroundAtom) -> Option<usize> {
+        self.index.get(atom).copied()
+    }
+
+    pub fn len(&self) -> usize {
+        self.atoms.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.atoms.is_empty()
+    }
+}
+
+/// What one memoryless tick of the BT does when every action returns Running.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TickResult {
+    /// Running when an action was reached, else the root's Success or Failure.
+    pub outcome: Outcome,
+    /// The Action node that was ticked (and returned Running).
+    pub action: Option<NodeId>,
+}
+
+/// One tick from the root, by the definition (reactive Sequence/Fallback, actions Running).
+/// Iterative over an explicit stack, so deep trees cannot overflow.
+pub fn tick_memoryless(bt: &Bt, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> TickResult {
+    if bt.is_empty() {
+        return TickResult { outcome: Outcome::Failure, action: None };
+    }
+    // (control node, position of the child being evaluated)
+    let mut stack: Vec<(NodeId, usize)> = Vec::new();
+    let mut current = Bt::ROOT;
+    loop {
+        let node = bt.node(current);
+        let mut result = match &node.kind {
+            NodeKind::Condition(atom) => {
+                let outcome = if holds(atom) { Outcome::Success } else { Outcome::Failure };
+                TickResult { outcome, action: None }
+            }
+            NodeKind::Action(_) => TickResult { outcome: Outcome::Running, action: Some(current) },
+            NodeKind::Sequence | NodeKind::Fallback if !node.children.is_empty() => {
+                stack.push((current, 0));
+                current = node.children[0];
+                continue;
+            }
+            NodeKind::Sequence => TickResult { outcome: Outcome::Success, action: None },
+            NodeKind::Fallback => TickResult { outcome: Outcome::Failure, action: None },
+        };
+        loop {
+            let Some((parent, position)) = stack.pop() else {
+                return result;
+            };
+            let parent_node = bt.node(parent);
+            let continue_on =
+                if parent_node.kind == NodeKind::Sequence { Outcome::Success } else { Outcome::Failure };
+            if result.outcome == continue_on && position + 1 < parent_node.children.len() {
+                stack.push((parent, position + 1));
+                current = parent_node.children[position + 1];
+                break;
+            }
+            // The parent returns this child's status (or, past its last child, `continue_on`).
+            result = TickResult { outcome: result.outcome, action: result.action };
+        }
+    }
+}
+
+/// The cached result of one node in the [`IncrementalTicker`].
+#[derive(Clone, Copy, Debug)]
+struct CachedResult {
+    result: TickResult,
+    /// For a control node: the position of the child that decided its status (the number of
+    /// children when every child continued).
+    stop: usize,
+}
+
+/// Re-ticks a BT after a few conditions change, re-evaluating only the affected subtrees.
+///
+/// Invariant: a node whose cached status depends on a condition that changed is dirty. A
+/// Condition node that was evaluated watches its atom; a change marks it dirty and walks up,
+/// recording the child in its parent's dirty set, and stops at a parent that never reached the
+/// child (its position is after the parent's deciding child) or that is already dirty.
+pub struct IncrementalTicker<'a> {
+    bt: &'a Bt,
+    atom_of_node: Vec<Option<usize>>,
+    position_in_parent: Vec<usize>,
+    cache: Vec<Option<CachedResult>>,
+    dirty: Vec<bool>,
+    dirty_children: Vec<BTreeSet<usize>>,
+    /// Condition nodes whose cached status reads each atom (each subscribed at most once).
+    watchers: Vec<Vec<NodeId>>,
+    watching: Vec<bool>,
+}
+
+impl<'a> IncrementalTicker<'a> {
+    pub fn new(bt: &'a Bt, atoms: &AtomTable) -> IncrementalTicker<'a> {
+        let n = bt.len();
+        let mut position_in_parent = vec![0; n];
+        for node in &bt.nodes {
+            for (position, child) in node.children.iter().enumerate() {
+                position_in_parent[child.index()] = position;
+            }
+        }
+        let atom_of_node = bt
+            .nodes
+            .iter()
+            .map(|node| match &node.kind {
+                NodeKind::Condition(atom) => atoms.maybe_index(atom),
+                _ => None,
+            })
+            .collect();
+        IncrementalTicker {
+            bt,
+            atom_of_node,
+            position_in_parent,
+            cache: vec![None; n],
+            dirty: vec![true; n],
+            dirty_children: vec![BTreeSet::new(); n],
+            watchers: vec![Vec::new(); atoms.len()],
+            watching: vec![false; n],
+        }
+    }
+
+    /// Tick the root with the current atom values.
+    pub fn tick(&mut self, values: &[bool]) -> TickResult {
+        if self.bt.is_empty() {
+            return TickResult { outcome: Outcome::Failure, action: None };
+        }
+        self.evaluate(Bt::ROOT, values, 0).result
+    }
+
+    /// Atom `atom` changed value: invalidate what read it.
+    pub fn atom_changed(&mut self, atom: usize) {
+        let Some(watchers) = self.watchers.get_mut(atom) else {
+            return;
+        };
+        let watchers = std::mem::take(watchers);
+        for node in watchers {
+            self.watching[node.index()] = false;
+            self.mark_dirty(node);
+        }
+    }
+
+    fn mark_dirty(&mut self, mut node: NodeId) {
+        loop {
+            if self.dirty[node.index()] {
+                return;
+            }
+            self.dirty[node.index()] = true;
+            let Some(parent) = self.bt.node(node).parent else {
+                return;
+            };
+            let position = self.position_in_parent[node.index()];
+            // A parent that never reached this child does not depend on it.
+            if let Some(cached) = self.cache[parent.index()] {
+                if !self.dirty[parent.index()] && position > cached.stop {
+                    return;
+                }
+            }
+            self.dirty_children[parent.index()].insert(position);
+            node = parent;
+        }
+    }
+
+    fn evaluate(&mut self, id: NodeId, values: &[bool], depth: usize) -> CachedResult {
+        if !self.dirty[id.index()] {
+            if let Some(cached) = self.cache[id.index()] {
+                return cached;
+            }
+        }
+        let bt = self.bt;
+        let node = bt.node(id);
+        let computed = match &node.kind {
+            NodeKind::Condition(_) => {
+                let atom = self.atom_of_node[id.index()];
+                let holds = atom.and_then(|a| values.get(a).copied()).unwrap_or(false);
+                if let Some(atom) = atom {
+                    if !self.watching[id.index()] {
+                        self.watching[id.index()] = true;
+                        self.watchers[atom].push(id);
+                    }
+                }
+                let outcome = if holds { Outcome::Success } else { Outcome::Failure };
+                CachedResult { result: TickResult { outcome, action: None }, stop: 0 }
+            }
+            NodeKind::Action(_) => {
+                CachedResult { result: TickResult { outcome: Outcome::Running, action: Some(id) }, stop: 0 }
+            }
+            NodeKind::Sequence | NodeKind::Fallback => {
+                let continue_on = if node.kind == NodeKind::Sequence { Outcome::Success } else { Outcome::Failure };
+                let start = match self.cache[id.index()] {
+                    None => Some(0),
+                    Some(previous) => {
+                        let first_dirty = self.dirty_children[id.index()].range(..=previous.stop).next().copied();
+                        match first_dirty {
+                            Some(position) => Some(position),
+                            // Only children it never reached changed: the status stands.
+                            None => None,
+                        }
+                    }
+                };
+                match start {
+                    None => self.cache[id.index()].unwrap_or(CachedResult {
+                        result: TickResult { outcome: Outcome::Failure, action: None },
+                        stop: 0,
+                    }),
+                    Some(start) => self.evaluate_children(id, start, continue_on, values, depth),
+                }
+            }
+        };
+        self.cache[id.index()] = Some(computed);
+        self.dirty[id.index()] = false;
+        computed
+    }
+
+    fn evaluate_children(
+        &mut self,
+        id: NodeId,
+        start: usize,
+        continue_on: Outcome,
+        values: &[bool],
+        depth: usize,
+    ) -> CachedResult {
+        let children = &self.bt.node(id).children;
+        // Depth is bounded by the planner (no expansion cycles); this guards a malformed tree.
+        if depth > 10_000 {
+            return CachedResult { result: TickResult { outcome: Outcome::Failure, action: None }, stop: 0 };
+        }
+        let mut position = start;
+        while position < children.len() {
+            let child = children[position];
+            self.dirty_children[id.index()].remove(&position);
+            let child_result = self.evaluate(child, values, depth + 1);
+            if child_result.result.outcome != continue_on {
+                return CachedResult { result: child_result.result, stop: position };
+            }
+            position += 1;
+        }
+        CachedResult { result: TickResult { outcome: continue_on, action: None }, stop: children.len() }
+    }
+}
+
+/// The world of the nominal-plan simulation: one value per atom of the BT, with the effects of
+/// skills applied as SPEC §1 says (`del` then `post`; an `exclusive` post falsifies its siblings).
+pub struct NominalWorld<'a> {
+    model: &'a Model,
+    atoms: &'a AtomTable,
+    pub values: Vec<bool>,
+    /// The atoms of `always` goals: forced true throughout.
+    always: Vec<usize>,
+    /// Atoms currently true, by condition (so `_` and exclusivity never scan every atom).
+    true_by_condition: HashMap<u32, BTreeSet<usize>>,
+    /// Zobrist hash of `values`, to detect a repeated world state in constant time per change.
+    hash: u128,
+}
+
+fn zobrist_key(index: usize) -> u128 {
+    // splitmix64, twice: a fixed, well-mixed key per atom (determinism matters, secrecy not).
+    fn splitmix(mut x: u64) -> u64 {
+        x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        x ^ (x >> 31)
+    }
+    let low = splitmix(index as u64);
+    let high = splitmix(low ^ 0xD6E8_FEB8_6659_FD93);
+    ((high as u128) << 64) | low as u128
+}
+
+impl<'a> NominalWorld<'a> {
+    /// Every `always` goal holds, every other condition is false.
+    pub fn new(model: &'a Model, bt: &Bt, atoms: &'a AtomTable) -> NominalWorld<'a> {
+        let always: Vec<usize> = bt
+            .goals
+            .iter()
+            .filter(|g| g.kind == GoalKind::Always)
+            .filter_map(|g| atoms.maybe_index(&g.atom))
+            .collect();
+        let mut world = NominalWorld {
+            model,
+            atoms,
+            values: vec![false; atoms.len()],
+            always: always.clone(),
+            true_by_condition: HashMap::new(),
+            hash: 0,
+        };
+        for atom in always {
+            world.set(atom, true, &mut Vec::new());
+        }
+        world
+    }
+
+    pub fn hash(&self) -> u128 {
+        self.hash
+    }
+
+    fn set(&mut self, atom: usize, value: bool, changed: &mut Vec<usize>) {
+        if self.values[atom] == value {
+            return;
+        }
+        self.values[atom] = value;
+        self.hash ^= zobrist_key(atom);
+        let condition = self.atoms.atoms[atom].condition.0;
+        let set = self.true_by_condition.entry(condition).or_default();
+        if value {
+            set.insert(atom);
+        } else {
+            set.remove(&atom);
+        }
+        changed.push(atom);
+    }
+
+    /// Apply the effects of the action at `node` (which must be an Action node); returns the
+    /// atoms whose value changed (an atom may appear twice if it flipped back).
+    pub fn apply(&mut self, bt: &Bt, node: NodeId) -> Vec<usize> {
+        let mut changed = Vec::new();
+        let NodeKind::Action(action) = &bt.node(node).kind else {
+            return changed;
+        };
+        let model = self.model;
+        let Some(skill) = model.skills.get(action.skill.index()) else {
+            return changed;
+        };
+        for pattern in &skill.del {
+            let true_now: Vec<usize> =
+                self.true_by_condition.get(&pattern.condition.0).map(|s| s.iter().copied().collect()).unwrap_or_default();
+            for atom in true_now {
+                let matches = pattern.args.iter().zip(&self.atoms.atoms[atom].args).all(|(arg, entity)| match *arg {
+                    PatternArg::Param(i) => action.args.get(i) == Some(entity),
+                    PatternArg::Entity(e) => e == *entity,
+                    PatternArg::Wildcard => true,
+                });
+                if matches {
+                    self.set(atom, false, &mut changed);
+                }
+            }
+        }
+        for pattern in &skill.post {
+            let Some(ground) = model.maybe_instantiate(pattern, &action.args) else {
+                continue;
+            };
+            let exclusive = model.conditions.get(ground.condition.index()).is_some_and(|c| c.exclusive);
+            if exclusive {
+                let true_now: Vec<usize> =
+                    self.true_by_condition.get(&ground.condition.0).map(|s| s.iter().copied().collect()).unwrap_or_default();
+                for atom in true_now {
+                    if self.atoms.atoms[atom] != ground {
+                        self.set(atom, false, &mut changed);
+                    }
+                }
+            }
+            if let Some(atom) = self.atoms.maybe_index(&ground) {
+                self.set(atom, true, &mut changed);
+            }
+        }
+        for atom in self.always.clone() {
+            self.set(atom, true, &mut changed);
+        }
+        changed
+    }
+}
+
+/// The nominal plan of SPEC §3.2: tick the BT, run the action it reaches, assume it succeeds
+/// and apply its effects, until the root succeeds or fails, the world repeats (chattering) or
+/// the step bound (4 steps per BT node, plus 16) is reached.
+pub fn nominal_plan(bt: &Bt, model: &Model) -> NominalPlan {
+    let atoms = AtomTable::of_bt(bt);
+    let mut world = NominalWorld::new(model, bt, &atoms);
+    let mut ticker = IncrementalTicker::new(bt, &atoms);
+    let bound = bt.len() * 4 + 16;
+    let mut seen: HashSet<u128> = HashSet::new();
+    seen.insert(world.hash());
+    let mut steps = Vec::new();
+    loop {
+        let tick = ticker.tick(&world.values);
+        let action = match (tick.outcome, tick.action) {
+            (Outcome::Success, _) => return NominalPlan { steps, end: PlanEnd::Success },
+            (Outcome::Running, Some(action)) => action,
+            _ => return NominalPlan { steps, end: PlanEnd::Failure },
+        };
+        if steps.len() >= bound {
+            return NominalPlan { steps, end: PlanEnd::Bounded };
+        }
+        for atom in world.apply(bt, action) {
+            ticker.atom_changed(atom);
+        }
+        if !seen.insert(world.hash()) {
+            return NominalPlan { steps, end: PlanEnd::Repeats };
+        }
+        steps.push(action);
+    }
+}

@@ -1,0 +1,198 @@
+//! The paper's metrics (SPEC §4, `policyc metrics`) for every target, the reactivity `effort`,
+//! and the structural comparison behind `policyc diff`.
+//!
+//! * nodes, edges: of the BT tree, the FSM metrics graphs (one edge per distinct pair) and the
+//!   HFSM's flattened multigraph;
+//! * cyclomatic complexity: BT 1 (a tree), FSM E − N + 2 (one sink);
+//! * graphical elements: N + E; active elements: BT N (only nodes are edited), FSM N + E;
+//! * effort: the unlabeled GED from the sequential FSM to the fault-tolerant FSM.
+
+use serde::Serialize;
+
+use crate::bt::Bt;
+use crate::fsm::Fsm;
+use crate::ged::{edit_script, ged, GedBounds, GedOptions, Graph};
+use crate::hfsm::Hfsm;
+use crate::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
+use crate::model::Model;
+
+/// A compilation target, as `--target` names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub enum Target {
+    #[serde(rename = "bt")]
+    Bt,
+    #[serde(rename = "fsm")]
+    Fsm,
+    #[serde(rename = "seq-fsm")]
+    SeqFsm,
+    #[serde(rename = "hfsm")]
+    Hfsm,
+}
+
+impl Target {
+    pub const ALL: [Target; 4] = [Target::Bt, Target::Fsm, Target::SeqFsm, Target::Hfsm];
+
+    /// `bt`, `fsm`, `seq-fsm`, `hfsm`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Target::Bt => "bt",
+            Target::Fsm => "fsm",
+            Target::SeqFsm => "seq-fsm",
+            Target::Hfsm => "hfsm",
+        }
+    }
+
+    pub fn maybe_from_name(name: &str) -> Option<Target> {
+        Target::ALL.into_iter().find(|t| t.name() == name)
+    }
+}
+
+/// The metrics of one target (the paper's tables).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Metrics {
+    pub nodes: u64,
+    pub edges: u64,
+    pub cyclomatic_complexity: i64,
+    pub graphical_elements: u64,
+    pub active_elements: u64,
+}
+
+impl Metrics {
+    /// A tree: CC 1, active elements are the nodes.
+    fn of_tree(nodes: u64, edges: u64) -> Metrics {
+        Metrics { nodes, edges, cyclomatic_complexity: 1, graphical_elements: nodes + edges, active_elements: nodes }
+    }
+
+    /// A state graph: CC = E − N + 2, every state and transition is edited by hand.
+    fn of_state_graph(nodes: u64, edges: u64) -> Metrics {
+        Metrics {
+            nodes,
+            edges,
+            cyclomatic_complexity: edges as i64 - nodes as i64 + 2,
+            graphical_elements: nodes + edges,
+            active_elements: nodes + edges,
+        }
+    }
+}
+
+pub fn bt_metrics(bt: &Bt) -> Metrics {
+    Metrics::of_tree(bt.len() as u64, bt.edge_count() as u64)
+}
+
+/// Counted on [`Fsm::graph`]: one edge per distinct (source, target) pair.
+pub fn fsm_metrics(fsm: &Fsm) -> Metrics {
+    let graph = fsm.graph();
+    Metrics::of_state_graph(graph.node_count() as u64, graph.edge_count() as u64)
+}
+
+/// Counted on the flattened multigraph.
+pub fn hfsm_metrics(hfsm: &Hfsm) -> Metrics {
+    Metrics::of_state_graph(hfsm.flat.graph.node_count() as u64, hfsm.flat.graph.edge_count() as u64)
+}
+
+/// Every target of one task, lowered once.
+#[derive(Clone, Debug)]
+pub struct CompiledTargets {
+    pub fsm: Fsm,
+    pub seq_fsm: Fsm,
+    pub hfsm: Hfsm,
+}
+
+impl CompiledTargets {
+    pub fn new(bt: &Bt, model: &Model) -> CompiledTargets {
+        CompiledTargets { fsm: lower_fsm(bt, model), seq_fsm: lower_seq_fsm(bt, model), hfsm: lower_hfsm(bt, model) }
+    }
+}
+
+/// `policyc metrics` JSON: `{"bt":{…},"fsm":{…},"seq-fsm":{…},"hfsm":{…},"effort":15}`;
+/// `effort_exact` appears (as false) only when the effort GED was not proved within budget.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct TaskMetrics {
+    pub bt: Metrics,
+    pub fsm: Metrics,
+    #[serde(rename = "seq-fsm")]
+    pub seq_fsm: Metrics,
+    pub hfsm: Metrics,
+    /// Unlabeled GED(seq-fsm, fsm): the paper's price for reactivity (its upper bound when not
+    /// proved).
+    pub effort: u64,
+    #[serde(skip_serializing_if = "is_true")]
+    pub effort_exact: bool,
+}
+
+fn is_true(value: &bool) -> bool {
+    *value
+}
+
+impl TaskMetrics {
+    pub fn of(&self, target: Target) -> Metrics {
+        match target {
+            Target::Bt => self.bt,
+            Target::Fsm => self.fsm,
+            Target::SeqFsm => self.seq_fsm,
+            Target::Hfsm => self.hfsm,
+        }
+    }
+}
+
+/// Metrics of every target and the effort, from targets already lowered.
+pub fn task_metrics_of(bt: &Bt, model: &Model, targets: &CompiledTargets) -> TaskMetrics {
+    let effort = ged(
+        &Graph::of_fsm(&targets.seq_fsm, model),
+        &Graph::of_fsm(&targets.fsm, model),
+        GedOptions::unlabeled(),
+    );
+    TaskMetrics {
+        bt: bt_metrics(bt),
+        fsm: fsm_metrics(&targets.fsm),
+        seq_fsm: fsm_metrics(&targets.seq_fsm),
+        hfsm: hfsm_metrics(&targets.hfsm),
+        effort: effort.bounds.ged,
+        effort_exact: effort.bounds.exact,
+    }
+}
+
+/// Lower `bt` to every target and measure them.
+pub fn task_metrics(bt: &Bt, model: &Model) -> TaskMetrics {
+    task_metrics_of(bt, model, &CompiledTargets::new(bt, model))
+}
+
+/// The graph GED compares for a target (string labels, so two files' graphs compare by name).
+pub fn target_graph(target: Target, bt: &Bt, model: &Model) -> Graph {
+    match target {
+        Target::Bt => Graph::of_bt(bt, model),
+        Target::Fsm => Graph::of_fsm(&lower_fsm(bt, model), model),
+        Target::SeqFsm => Graph::of_fsm(&lower_seq_fsm(bt, model), model),
+        Target::Hfsm => Graph::of_hfsm(&lower_hfsm(bt, model), model),
+    }
+}
+
+/// `policyc diff` JSON: `{"target":"fsm","unlabeled":{"ged":5,"exact":true,"lower":5,"upper":5},
+/// "labeled":{…},"edit_script":["add node Step Dock", …]}`. The edit script comes from the
+/// labeled GED's mapping (it is what a reader wants: which named states changed).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct DiffReport {
+    pub target: Target,
+    pub unlabeled: GedBounds,
+    pub labeled: GedBounds,
+    pub edit_script: Vec<String>,
+}
+
+/// Compare two compiled structures (typically two files' BTs) on one target.
+pub fn diff(old: (&Bt, &Model), new: (&Bt, &Model), target: Target, budget: u64) -> DiffReport {
+    let g1 = target_graph(target, old.0, old.1);
+    let g2 = target_graph(target, new.0, new.1);
+    diff_graphs(&g1, &g2, target, budget)
+}
+
+/// [`diff`] on graphs already built.
+pub fn diff_graphs(g1: &Graph, g2: &Graph, target: Target, budget: u64) -> DiffReport {
+    let unlabeled = ged(g1, g2, GedOptions { labeled: false, budget });
+    let labeled = ged(g1, g2, GedOptions { labeled: true, budget });
+    DiffReport {
+        target,
+        unlabeled: unlabeled.bounds,
+        labeled: labeled.bounds,
+        edit_script: edit_script(g1, g2, &labeled.mapping, true),
+    }
+}

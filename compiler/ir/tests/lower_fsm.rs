@@ -1,0 +1,351 @@
+//! The fault-tolerant FSM, sequential FSM and HFSM of the baseline in full, on the 14-node BT
+//! built by hand; the nominal plan; the incremental ticker against the definition.
+
+mod common;
+
+use common::{fetch_case, five_cubes_case, Step};
+use policyc_ir::bt::{Bt, BtGoal, BtNode, NodeId, NodeKind};
+use policyc_ir::emit::fsm::fsm_text;
+use policyc_ir::fsm::{GuardRole, GuardSyntax, Outcome, PlanEnd, StateKind, Trigger};
+use policyc_ir::lower::simulate::{AtomTable, IncrementalTicker};
+use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm, nominal_plan, tick_memoryless};
+use policyc_ir::model::GoalKind;
+use policyc_syntax::Span;
+
+/// The baseline BT of SPEC §3.1, node by node in pre-order:
+/// Fallback(Cond ObjectAt(cube,delivery), Sequence(Fallback(Cond InHand(cube),
+/// Sequence(Fallback(Cond RobotAt(cube), Action MoveTo(cube)), Action Pick(cube))),
+/// Fallback(Cond RobotAt(delivery), Action MoveTo(delivery)), Action Place(cube,delivery))).
+fn hand_built_baseline() -> (Bt, policyc_ir::model::Model) {
+    let d = common::moma(common::MomaOptions::default());
+    let mut d = d;
+    d.entity("cube", "Object");
+    d.entity("delivery", "Location");
+    let c = |kind: NodeKind, parent: Option<u32>, children: &[u32]| BtNode {
+        kind,
+        children: children.iter().map(|&i| NodeId(i)).collect(),
+        parent: parent.map(NodeId),
+        span: Span::default(),
+    };
+    let cond = |name: &str, args: &[&str]| NodeKind::Condition(d.atom(name, args));
+    let act = |name: &str, args: &[&str]| NodeKind::Action(d.action(name, args));
+    let nodes = vec![
+        c(NodeKind::Fallback, None, &[1, 2]),                            // 0
+        c(cond("ObjectAt", &["cube", "delivery"]), Some(0), &[]),        // 1
+        c(NodeKind::Sequence, Some(0), &[3, 10, 13]),                    // 2
+        c(NodeKind::Fallback, Some(2), &[4, 5]),                         // 3
+        c(cond("InHand", &["cube"]), Some(3), &[]),                      // 4
+        c(NodeKind::Sequence, Some(3), &[6, 9]),                         // 5
+        c(NodeKind::Fallback, Some(5), &[7, 8]),                         // 6
+        c(cond("RobotAt", &["cube"]), Some(6), &[]),                     // 7
+        c(act("MoveTo", &["cube"]), Some(6), &[]),                       // 8
+        c(act("Pick", &["cube"]), Some(5), &[]),                         // 9
+        c(NodeKind::Fallback, Some(2), &[11, 12]),                       // 10
+        c(cond("RobotAt", &["delivery"]), Some(10), &[]),                // 11
+        c(act("MoveTo", &["delivery"]), Some(10), &[]),                  // 12
+        c(act("Place", &["cube", "delivery"]), Some(2), &[]),            // 13
+    ];
+    let goal = BtGoal {
+        kind: GoalKind::Achieve,
+        atom: d.atom("ObjectAt", &["cube", "delivery"]),
+        subtree: NodeId(0),
+        span: Span::default(),
+    };
+    (Bt { task: "Fetch".into(), nodes, goals: vec![goal] }, d.model)
+}
+
+#[test]
+fn test_backchainer_builds_the_hand_built_baseline() {
+    let (hand, _) = hand_built_baseline();
+    let case = fetch_case(Step::Baseline);
+    assert_eq!(case.bt, hand);
+    assert_eq!((hand.len(), hand.edge_count()), (14, 13));
+}
+
+#[test]
+fn nominal_plan_of_the_baseline() {
+    let (bt, model) = hand_built_baseline();
+    let plan = nominal_plan(&bt, &model);
+    assert_eq!(plan.steps, vec![NodeId(8), NodeId(9), NodeId(12), NodeId(13)]);
+    assert_eq!(plan.end, PlanEnd::Success);
+}
+
+const BASELINE_TABLE: &str = "\
+fsm Fetch: 6 states, 18 transitions, initial SELECTOR
+
+state MoveTo(cube) (step 1)
+  running -> MoveTo(cube)
+  success -> Pick(cube)
+  failure -> SELECTOR
+
+state Pick(cube) (step 2)
+  running -> Pick(cube)
+  success -> MoveTo(delivery)
+  failure -> SELECTOR
+
+state MoveTo(delivery) (step 3)
+  running -> MoveTo(delivery)
+  success -> Place(cube, delivery)
+  failure -> SELECTOR
+
+state Place(cube, delivery) (step 4)
+  running -> Place(cube, delivery)
+  success -> SUCCESS
+  failure -> SELECTOR
+
+state SELECTOR (selector)
+  running -> SELECTOR
+  when ObjectAt(cube, delivery) -> SUCCESS
+  when not ObjectAt(cube, delivery) and not InHand(cube) and not RobotAt(cube) -> MoveTo(cube)
+  when not ObjectAt(cube, delivery) and not InHand(cube) and RobotAt(cube) -> Pick(cube)
+  when not ObjectAt(cube, delivery) and InHand(cube) and not RobotAt(delivery) -> MoveTo(delivery)
+  when not ObjectAt(cube, delivery) and InHand(cube) and RobotAt(delivery) -> Place(cube, delivery)
+
+state SUCCESS (final)
+";
+
+#[test]
+fn full_fault_tolerant_fsm_of_the_baseline() {
+    let (bt, model) = hand_built_baseline();
+    let fsm = lower_fsm(&bt, &model);
+    assert_eq!(fsm_text(&fsm, &model), BASELINE_TABLE);
+
+    // Every transition with its trigger, structurally (guards shown in code syntax).
+    let described: Vec<(String, String, String)> = fsm
+        .transitions
+        .iter()
+        .map(|t| {
+            let trigger = match t.trigger {
+                Trigger::Outcome(o) => o.name().to_string(),
+                Trigger::Guard { guard, role } => {
+                    format!("{role:?}: {}", fsm.guards.display(guard, &model, GuardSyntax::Code))
+                }
+            };
+            (fsm.state(t.source).name.clone(), trigger, fsm.state(t.target).name.clone())
+        })
+        .collect();
+    let s = |a: &str, b: &str, c: &str| (a.to_string(), b.to_string(), c.to_string());
+    assert_eq!(
+        described,
+        vec![
+            s("MoveTo(cube)", "running", "MoveTo(cube)"),
+            s("MoveTo(cube)", "success", "Pick(cube)"),
+            s("MoveTo(cube)", "failure", "SELECTOR"),
+            s("Pick(cube)", "running", "Pick(cube)"),
+            s("Pick(cube)", "success", "MoveTo(delivery)"),
+            s("Pick(cube)", "failure", "SELECTOR"),
+            s("MoveTo(delivery)", "running", "MoveTo(delivery)"),
+            s("MoveTo(delivery)", "success", "Place(cube, delivery)"),
+            s("MoveTo(delivery)", "failure", "SELECTOR"),
+            s("Place(cube, delivery)", "running", "Place(cube, delivery)"),
+            s("Place(cube, delivery)", "success", "SUCCESS"),
+            s("Place(cube, delivery)", "failure", "SELECTOR"),
+            s("SELECTOR", "running", "SELECTOR"),
+            s("SELECTOR", "Done: ObjectAt(cube, delivery)", "SUCCESS"),
+            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && !InHand(cube) && !RobotAt(cube)", "MoveTo(cube)"),
+            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && !InHand(cube) && RobotAt(cube)", "Pick(cube)"),
+            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && InHand(cube) && !RobotAt(delivery)", "MoveTo(delivery)"),
+            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && InHand(cube) && RobotAt(delivery)", "Place(cube, delivery)"),
+        ]
+    );
+
+    // The metrics graph: 6 nodes, 18 edges (one per distinct pair), each with one label here.
+    let graph = fsm.graph();
+    assert_eq!((graph.node_count(), graph.edge_count()), (6, 18));
+    let mut labels: Vec<String> = graph.edge_indices().map(|e| graph[e].joined()).collect();
+    labels.sort();
+    let mut expected: Vec<String> = [["running"; 5].as_slice(), &["success"; 4], &["failure"; 4], &["done"], &["select"; 4]]
+        .concat()
+        .into_iter()
+        .map(String::from)
+        .collect();
+    expected.sort();
+    assert_eq!(labels, expected);
+
+    // Every state and transition points back at the BT node it came from.
+    for state in &fsm.states {
+        match (&state.kind, &bt.node(state.bt_node).kind) {
+            (StateKind::Step { action, .. }, NodeKind::Action(node_action)) => assert_eq!(action, node_action),
+            (StateKind::Selector | StateKind::Success, _) => assert_eq!(state.bt_node, Bt::ROOT),
+            other => panic!("unexpected state/node pair {other:?}"),
+        }
+    }
+    for t in &fsm.transitions {
+        let expected_node = match t.trigger {
+            Trigger::Outcome(_) => fsm.state(t.source).bt_node,
+            Trigger::Guard { role: GuardRole::Done, .. } => Bt::ROOT,
+            Trigger::Guard { .. } => fsm.state(t.target).bt_node,
+        };
+        assert_eq!(t.bt_node, expected_node);
+    }
+}
+
+#[test]
+fn sequential_fsm_of_the_baseline() {
+    let (bt, model) = hand_built_baseline();
+    let seq = lower_seq_fsm(&bt, &model);
+    let names: Vec<&str> = seq.states.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["MoveTo(cube)", "Pick(cube)", "MoveTo(delivery)", "Place(cube, delivery)", "SUCCESS"]);
+    let edges: Vec<(&str, &str)> =
+        seq.transitions.iter().map(|t| (seq.state(t.source).name.as_str(), seq.state(t.target).name.as_str())).collect();
+    assert_eq!(
+        edges,
+        [
+            ("MoveTo(cube)", "Pick(cube)"),
+            ("Pick(cube)", "MoveTo(delivery)"),
+            ("MoveTo(delivery)", "Place(cube, delivery)"),
+            ("Place(cube, delivery)", "SUCCESS")
+        ]
+    );
+    assert!(seq.transitions.iter().all(|t| t.trigger == Trigger::Outcome(Outcome::Success)));
+    assert_eq!(seq.state(seq.initial).name, "MoveTo(cube)");
+    assert_eq!(seq.maybe_next_on_outcome(seq.initial, Outcome::Failure), None);
+}
+
+#[test]
+fn hfsm_of_the_baseline_wires_like_the_bt() {
+    let (bt, model) = hand_built_baseline();
+    let hfsm = lower_hfsm(&bt, &model);
+    assert_eq!((hfsm.flat.graph.node_count(), hfsm.flat.graph.edge_count()), (17, 44));
+    // Sequence#2: InHand fallback's Success → next child, Failure/Running → exit.
+    let sequence = hfsm.container(policyc_ir::hfsm::ContainerId(2));
+    use policyc_ir::hfsm::WireTarget::{Child, Exit};
+    assert_eq!(sequence.maybe_wire(0, Outcome::Success), Some(Child(1)));
+    assert_eq!(sequence.maybe_wire(0, Outcome::Failure), Some(Exit(Outcome::Failure)));
+    assert_eq!(sequence.maybe_wire(2, Outcome::Success), Some(Exit(Outcome::Success)));
+    // Conditions have no Running wire.
+    let fallback = hfsm.container(policyc_ir::hfsm::ContainerId(0));
+    assert_eq!(fallback.maybe_wire(0, Outcome::Running), None);
+    assert_eq!(fallback.maybe_wire(0, Outcome::Failure), Some(Child(1)));
+    // Executing it: every valuation of the 4 conditions ticks what the BT ticks.
+    let atoms = AtomTable::of_bt(&bt);
+    for bits in 0..16u32 {
+        let holds = |a: &policyc_ir::model::GroundAtom| atoms.maybe_index(a).is_some_and(|i| bits >> i & 1 == 1);
+        let expected = tick_memoryless(&bt, &mut |a| holds(a));
+        let mut ticked = None;
+        let outcome = hfsm.tick(&mut |id, c| match &c.kind {
+            policyc_ir::hfsm::ContainerKind::Condition(a) => {
+                if holds(a) {
+                    Outcome::Success
+                } else {
+                    Outcome::Failure
+                }
+            }
+            _ => {
+                ticked.get_or_insert(id.0);
+                Outcome::Running
+            }
+        });
+        assert_eq!(outcome, expected.outcome);
+        assert_eq!(ticked, expected.action.map(|n| n.0));
+    }
+}
+
+#[test]
+fn chattering_order_makes_the_plan_repeat() {
+    // Place with `pre RobotAt(at), InHand(o)`: the paper's chattering BT.
+    let mut d = common::moma(common::MomaOptions::default());
+    d.model.skills.iter_mut().filter(|s| s.name == "Place").for_each(|s| s.pre.reverse());
+    d.entity("cube", "Object");
+    d.entity("delivery", "Location");
+    let goal = d.atom("ObjectAt", &["cube", "delivery"]);
+    let bt = common::backchain(&d.model, "Chatter", &[(GoalKind::Achieve, goal)]);
+    let plan = nominal_plan(&bt, &d.model);
+    assert_eq!(plan.end, PlanEnd::Repeats);
+    let names: Vec<String> = plan
+        .steps
+        .iter()
+        .map(|n| match &bt.node(*n).kind {
+            NodeKind::Action(a) => d.model.action_name(a),
+            _ => String::new(),
+        })
+        .collect();
+    assert_eq!(names, ["MoveTo(delivery)", "MoveTo(cube)"]);
+}
+
+/// xorshift64*, seeded.
+struct Rng(u64);
+impl Rng {
+    fn below(&mut self, n: u64) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) % n.max(1)
+    }
+}
+
+/// A random BT over the atoms of `template` (any shape: Sequences/Fallbacks of any arity).
+fn random_bt(rng: &mut Rng, template: &Bt) -> Bt {
+    let atoms = AtomTable::of_bt(template);
+    let actions: Vec<_> = template
+        .nodes
+        .iter()
+        .filter_map(|n| match &n.kind {
+            NodeKind::Action(a) => Some(a.clone()),
+            _ => None,
+        })
+        .collect();
+    let mut nodes: Vec<BtNode> = Vec::new();
+    fn build(rng: &mut Rng, nodes: &mut Vec<BtNode>, parent: Option<NodeId>, depth: u32, atoms: &AtomTable, actions: &[policyc_ir::model::GroundAction]) {
+        let id = NodeId(nodes.len() as u32);
+        let roll = rng.below(10);
+        let kind = if depth < 4 && roll < 5 {
+            if roll < 2 { NodeKind::Sequence } else { NodeKind::Fallback }
+        } else if roll < 8 {
+            NodeKind::Condition(atoms.atoms[rng.below(atoms.len() as u64) as usize].clone())
+        } else {
+            NodeKind::Action(actions[rng.below(actions.len() as u64) as usize].clone())
+        };
+        let is_control = matches!(kind, NodeKind::Sequence | NodeKind::Fallback);
+        nodes.push(BtNode { kind, children: Vec::new(), parent, span: Span::default() });
+        if let Some(p) = parent {
+            nodes[p.index()].children.push(id);
+        }
+        if is_control {
+            for _ in 0..(1 + rng.below(4)) {
+                build(rng, nodes, Some(id), depth + 1, atoms, actions);
+            }
+        }
+    }
+    build(rng, &mut nodes, None, 0, &atoms, &actions);
+    Bt { task: "Random".into(), nodes, goals: Vec::new() }
+}
+
+#[test]
+fn incremental_ticker_agrees_with_the_definition() {
+    let template = five_cubes_case(2, true).bt;
+    let mut rng = Rng(0xC0FFEE);
+    let mut checks = 0;
+    for _ in 0..200 {
+        let bt = random_bt(&mut rng, &template);
+        let atoms = AtomTable::of_bt(&bt);
+        if atoms.is_empty() {
+            continue;
+        }
+        let mut ticker = IncrementalTicker::new(&bt, &atoms);
+        let mut values: Vec<bool> = (0..atoms.len()).map(|_| rng.below(2) == 1).collect();
+        for _ in 0..30 {
+            let expected = tick_memoryless(&bt, &mut |a| atoms.maybe_index(a).is_some_and(|i| values[i]));
+            assert_eq!(ticker.tick(&values), expected);
+            checks += 1;
+            for _ in 0..rng.below(3) + 1 {
+                let i = rng.below(atoms.len() as u64) as usize;
+                values[i] = !values[i];
+                ticker.atom_changed(i);
+            }
+        }
+    }
+    assert!(checks > 3000, "{checks}");
+}
+
+#[test]
+fn many_goals_lower_linearly_in_size() {
+    let case = common::many_goals_case(200, false);
+    let fsm = lower_fsm(&case.bt, &case.model);
+    assert_eq!(fsm.plan.steps.len(), 800);
+    assert_eq!(fsm.plan.end, PlanEnd::Success);
+    let graph = fsm.graph();
+    assert_eq!((graph.node_count(), graph.edge_count()), (802, 3 * 800 + 800 + 2));
+    // The guard arena stays linear: a small constant per BT node.
+    assert!(fsm.guards.len() < 20 * case.bt.len(), "{} formulas for {} nodes", fsm.guards.len(), case.bt.len());
+}

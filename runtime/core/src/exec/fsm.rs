@@ -1,0 +1,298 @@
+//! The FSM executor, for both the fault-tolerant FSM and the sequential FSM (SPEC §5): the
+//! difference between the two is entirely in the IR's states and transitions.
+//!
+//! On each tick, starting from the current state:
+//! 1. the state's preemptions (transitions into connected states, highest priority first) are
+//!    checked; when one fires, the running skill is cancelled and the connected state entered;
+//! 2. otherwise the state runs: a skill state ticks its skill (start or poll) and follows the
+//!    transition for the skill's outcome; SELECTOR enters the first target whose guard holds
+//!    (it decides within the tick); reaching SUCCESS ends the run; a skill outcome with no
+//!    transition (the sequential FSM's failure) ends the run with a failure.
+//!
+//! A state entered during the tick runs in the same tick (a Success chains into the next step
+//! just as a BT Sequence goes on to its next child), but each skill state runs at most once per
+//! tick, like a BT node: when the chain comes back to one that already ran, the tick ends there.
+
+use std::borrow::Cow;
+
+use policyc_ir::fsm::{Fsm, GuardRole, GuardSyntax, Outcome as IrOutcome, StateKind, Trigger};
+use policyc_ir::model::Model;
+
+use crate::engine::{CancelReason, Catalog, Engine};
+use crate::exec::bt::status_name;
+use crate::exec::guards::CompiledGuards;
+use crate::skill::{Status, World};
+use crate::trace::{Outcome, TraceEvent, TraceSink};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    /// Runs the engine's action.
+    Skill(u32),
+    Selector,
+    Success,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct FlatTransition {
+    target: u32,
+    /// `None` for an outcome transition.
+    guard: Option<u32>,
+    outcome: Option<Status>,
+    role: Option<GuardRole>,
+}
+
+#[derive(Debug)]
+struct FlatState {
+    kind: Kind,
+    /// Preemptions first (in priority order), then the state's own transitions.
+    transitions: (u32, u32),
+}
+
+/// What one FSM tick led to.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum FsmTick {
+    Running,
+    Ended(Outcome, String),
+}
+
+pub(crate) struct FsmExecutor {
+    states: Vec<FlatState>,
+    names: Vec<String>,
+    transitions: Vec<FlatTransition>,
+    /// Guard text per transition, for the trace (`not BatteryOk`).
+    labels: Vec<String>,
+    guards: CompiledGuards,
+    current: u32,
+    /// `ran_at[s] == tick + 1` when state `s` ran its skill during this tick.
+    ran_at: Vec<u64>,
+    sequential: bool,
+}
+
+impl FsmExecutor {
+    pub(crate) fn new(fsm: &Fsm, model: &Model, catalog: &mut Catalog) -> FsmExecutor {
+        let guards = CompiledGuards::new(&fsm.guards, catalog);
+        let mut buckets: Vec<Vec<usize>> = vec![Vec::new(); fsm.states.len()];
+        for (index, transition) in fsm.transitions.iter().enumerate() {
+            if let Some(bucket) = buckets.get_mut(transition.source.index()) {
+                bucket.push(index);
+            }
+        }
+        let mut transitions = Vec::with_capacity(fsm.transitions.len());
+        let mut labels = Vec::with_capacity(fsm.transitions.len());
+        let mut states = Vec::with_capacity(fsm.states.len());
+        for (state, bucket) in fsm.states.iter().zip(&buckets) {
+            let kind = match &state.kind {
+                StateKind::Step { action, .. }
+                | StateKind::Alternative { action, .. }
+                | StateKind::Connected { action, .. } => Kind::Skill(catalog.action(action)),
+                StateKind::Selector => Kind::Selector,
+                StateKind::Success => Kind::Success,
+            };
+            let start = transitions.len() as u32;
+            // Preemptions are checked before everything else, whatever order the IR lists them in.
+            let ordered = bucket
+                .iter()
+                .filter(|&&i| is_preemption(&fsm.transitions[i].trigger))
+                .chain(bucket.iter().filter(|&&i| !is_preemption(&fsm.transitions[i].trigger)));
+            for &index in ordered {
+                let transition = &fsm.transitions[index];
+                if transition.target.index() >= fsm.states.len() {
+                    continue;
+                }
+                let (guard, outcome, role, label) = match transition.trigger {
+                    Trigger::Outcome(outcome) => {
+                        (None, Some(status_of(outcome)), None, outcome.name().to_string())
+                    }
+                    Trigger::Guard { guard, role } => (
+                        Some(guard.0),
+                        None,
+                        Some(role),
+                        fsm.guards.display(guard, model, GuardSyntax::Words),
+                    ),
+                };
+                transitions.push(FlatTransition { target: transition.target.0, guard, outcome, role });
+                labels.push(label);
+            }
+            states.push(FlatState { kind, transitions: (start, transitions.len() as u32) });
+        }
+        let state_count = states.len();
+        FsmExecutor {
+            states,
+            names: fsm.states.iter().map(|s| s.name.clone()).collect(),
+            transitions,
+            labels,
+            guards,
+            current: fsm.initial.0.min(state_count.saturating_sub(1) as u32),
+            ran_at: vec![0; state_count],
+            sequential: fsm.flavor == policyc_ir::fsm::FsmFlavor::Sequential,
+        }
+    }
+
+    pub(crate) fn state_count(&self) -> usize {
+        self.states.len()
+    }
+
+    pub(crate) fn current_name(&self) -> &str {
+        self.names.get(self.current as usize).map_or("", String::as_str)
+    }
+
+    fn transitions_of(&self, state: u32) -> std::ops::Range<usize> {
+        let (start, end) = self.states[state as usize].transitions;
+        start as usize..end as usize
+    }
+
+    /// The first preemption (`preemption`) or own guarded transition of `state` whose guard holds.
+    fn first_firing<W: World + ?Sized>(
+        &mut self,
+        state: u32,
+        preemption: bool,
+        engine: &Engine<W>,
+        world: &W,
+    ) -> Option<usize> {
+        self.guards.new_decision();
+        for index in self.transitions_of(state) {
+            let transition = self.transitions[index];
+            let Some(guard) = transition.guard else { continue };
+            let is_preemption = transition.role == Some(GuardRole::Preempt);
+            if preemption && !is_preemption {
+                // Preemptions come first: past them, nothing more to check.
+                break;
+            }
+            if !preemption && is_preemption {
+                continue;
+            }
+            if self.guards.holds(guard, |atom| engine.holds(world, atom)) {
+                return Some(index);
+            }
+        }
+        None
+    }
+
+    fn record_transition(&self, engine_tick: u64, from: u32, index: usize, trace: &mut dyn TraceSink) {
+        if trace.enabled() {
+            let transition = self.transitions[index];
+            trace.record(&TraceEvent::Transition {
+                tick: engine_tick,
+                from: Cow::Borrowed(&self.names[from as usize]),
+                to: Cow::Borrowed(&self.names[transition.target as usize]),
+                label: Cow::Borrowed(&self.labels[index]),
+            });
+        }
+    }
+
+    pub(crate) fn tick<W: World + ?Sized>(
+        &mut self,
+        engine: &mut Engine<W>,
+        world: &mut W,
+        trace: &mut dyn TraceSink,
+    ) -> FsmTick {
+        let result = self.run_chain(engine, world, trace);
+        if trace.enabled() {
+            let status = match &result {
+                FsmTick::Running => Status::Running,
+                FsmTick::Ended(Outcome::Success, _) => Status::Success,
+                FsmTick::Ended(..) => Status::Failure,
+            };
+            let path = [self.current];
+            trace.record(&TraceEvent::Tick {
+                tick: engine.tick,
+                time: world.time(),
+                status: Cow::Borrowed(status_name(status)),
+                active: Cow::Borrowed(self.current_name()),
+                path: Cow::Borrowed(&path),
+            });
+        }
+        result
+    }
+
+    fn run_chain<W: World + ?Sized>(
+        &mut self,
+        engine: &mut Engine<W>,
+        world: &mut W,
+        trace: &mut dyn TraceSink,
+    ) -> FsmTick {
+        if self.states.is_empty() {
+            return FsmTick::Ended(Outcome::Failure, "the FSM has no states".to_string());
+        }
+        let stamp = engine.tick + 1;
+        let bound = 2 * self.states.len() + 4;
+        for _ in 0..bound {
+            let state = self.current;
+            if let Some(index) = self.first_firing(state, true, engine, world) {
+                engine.cancel_running(world, trace, CancelReason::Guard(&self.labels[index]));
+                self.record_transition(engine.tick, state, index, trace);
+                self.current = self.transitions[index].target;
+                continue;
+            }
+            match self.states[state as usize].kind {
+                Kind::Success => {
+                    return FsmTick::Ended(Outcome::Success, "the FSM reached SUCCESS".to_string())
+                }
+                Kind::Selector => match self.first_firing(state, false, engine, world) {
+                    Some(index) => {
+                        self.record_transition(engine.tick, state, index, trace);
+                        self.current = self.transitions[index].target;
+                    }
+                    // Nothing to run: SELECTOR stays (its Running self-loop) and looks again next tick.
+                    None => return FsmTick::Running,
+                },
+                Kind::Skill(action) => {
+                    if self.ran_at[state as usize] == stamp {
+                        return FsmTick::Running;
+                    }
+                    self.ran_at[state as usize] = stamp;
+                    let status = engine.tick_action(world, action, state, trace);
+                    if status == Status::Running {
+                        return FsmTick::Running;
+                    }
+                    let next = self
+                        .transitions_of(state)
+                        .find(|&index| self.transitions[index].outcome == Some(status));
+                    match next {
+                        Some(index) => {
+                            self.record_transition(engine.tick, state, index, trace);
+                            self.current = self.transitions[index].target;
+                        }
+                        None => {
+                            let label = engine.action_label(action);
+                            let reason = match status {
+                                Status::Failure => {
+                                    let why =
+                                        engine.failure_reason(action).unwrap_or("the skill reported failure");
+                                    if self.sequential {
+                                        format!("{label} failed ({why}); the sequential FSM has no recovery")
+                                    } else {
+                                        format!(
+                                            "{label} failed ({why}) and state {} has no failure transition",
+                                            self.names[state as usize]
+                                        )
+                                    }
+                                }
+                                _ => format!(
+                                    "state {} has no transition for {}",
+                                    self.names[state as usize],
+                                    status_name(status)
+                                ),
+                            };
+                            return FsmTick::Ended(Outcome::Failure, reason);
+                        }
+                    }
+                }
+            }
+        }
+        // The chain bound: only reachable through a cycle of guard transitions that all hold.
+        FsmTick::Running
+    }
+}
+
+fn is_preemption(trigger: &Trigger) -> bool {
+    matches!(trigger, Trigger::Guard { role: GuardRole::Preempt, .. })
+}
+
+fn status_of(outcome: IrOutcome) -> Status {
+    match outcome {
+        IrOutcome::Running => Status::Running,
+        IrOutcome::Success => Status::Success,
+        IrOutcome::Failure => Status::Failure,
+    }
+}

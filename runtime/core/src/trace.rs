@@ -1,0 +1,283 @@
+//! What a run records: per-tick events (active node path or state, skill start / success /
+//! failure / cancel, conditions that changed), the final [`RunSummary`], and the sinks that
+//! receive them (nothing, memory, or JSON Lines for `policyc run --trace OUT`).
+//!
+//! Events borrow the labels the executor computed once when it bound the policy, so recording
+//! costs no allocation in the executor; a sink that is not [`TraceSink::enabled`] costs nothing
+//! at all, which is what benchmarks use.
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::io::{self, Write};
+
+use serde::Serialize;
+
+/// One thing that happened in a run. Serialised as one JSON object per line, tagged by `event`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum TraceEvent<'a> {
+    /// First event of a run: which target runs which task.
+    Begin {
+        target: Cow<'a, str>,
+        task: Cow<'a, str>,
+    },
+    /// A condition the policy uses changed value since the previous tick (or its initial
+    /// value, at tick 0). Reported before the tick's executor step.
+    Condition {
+        tick: u64,
+        atom: Cow<'a, str>,
+        value: bool,
+    },
+    /// A skill was started by the node or state `node` (BT node id, FSM state index or HFSM vertex).
+    SkillStart {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+    },
+    SkillSuccess {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+    },
+    SkillFailure {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+        reason: Cow<'a, str>,
+    },
+    /// A running skill was stopped by the executor (preempted, halted, or the run ended).
+    SkillCancel {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+        reason: Cow<'a, str>,
+    },
+    /// An FSM transition taken during the tick (SELECTOR decisions, connected-state guards).
+    Transition {
+        tick: u64,
+        from: Cow<'a, str>,
+        to: Cow<'a, str>,
+        label: Cow<'a, str>,
+    },
+    /// End of a tick: the status the policy returned, the leaf or state that is active and the
+    /// path to it (BT node ids from the root, HFSM vertex ids; an FSM gives its state index).
+    Tick {
+        tick: u64,
+        time: f64,
+        status: Cow<'a, str>,
+        active: Cow<'a, str>,
+        path: Cow<'a, [u32]>,
+    },
+    /// Last event of a run.
+    End {
+        summary: Cow<'a, RunSummary>,
+    },
+}
+
+impl TraceEvent<'_> {
+    /// A copy that owns its strings, for sinks that keep events.
+    pub fn into_owned(self) -> TraceEvent<'static> {
+        fn own(text: Cow<'_, str>) -> Cow<'static, str> {
+            Cow::Owned(text.into_owned())
+        }
+        match self {
+            TraceEvent::Begin { target, task } => TraceEvent::Begin { target: own(target), task: own(task) },
+            TraceEvent::Condition { tick, atom, value } => {
+                TraceEvent::Condition { tick, atom: own(atom), value }
+            }
+            TraceEvent::SkillStart { tick, action, node } => {
+                TraceEvent::SkillStart { tick, action: own(action), node }
+            }
+            TraceEvent::SkillSuccess { tick, action, node } => {
+                TraceEvent::SkillSuccess { tick, action: own(action), node }
+            }
+            TraceEvent::SkillFailure { tick, action, node, reason } => {
+                TraceEvent::SkillFailure { tick, action: own(action), node, reason: own(reason) }
+            }
+            TraceEvent::SkillCancel { tick, action, node, reason } => {
+                TraceEvent::SkillCancel { tick, action: own(action), node, reason: own(reason) }
+            }
+            TraceEvent::Transition { tick, from, to, label } => {
+                TraceEvent::Transition { tick, from: own(from), to: own(to), label: own(label) }
+            }
+            TraceEvent::Tick { tick, time, status, active, path } => TraceEvent::Tick {
+                tick,
+                time,
+                status: own(status),
+                active: own(active),
+                path: Cow::Owned(path.into_owned()),
+            },
+            TraceEvent::End { summary } => TraceEvent::End { summary: Cow::Owned(summary.into_owned()) },
+        }
+    }
+}
+
+/// Receives the events of a run.
+pub trait TraceSink {
+    /// `false` lets executors skip building events and scanning conditions for changes.
+    fn enabled(&self) -> bool {
+        true
+    }
+    fn record(&mut self, event: &TraceEvent<'_>);
+}
+
+/// Records nothing and tells executors not to build events (benchmarks, batch runs).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoTrace;
+
+impl TraceSink for NoTrace {
+    fn enabled(&self) -> bool {
+        false
+    }
+    fn record(&mut self, _event: &TraceEvent<'_>) {}
+}
+
+/// Keeps every event in memory (tests, the CLI's plot).
+#[derive(Clone, Debug, Default)]
+pub struct MemoryTrace {
+    pub events: Vec<TraceEvent<'static>>,
+}
+
+impl TraceSink for MemoryTrace {
+    fn record(&mut self, event: &TraceEvent<'_>) {
+        self.events.push(event.clone().into_owned());
+    }
+}
+
+impl MemoryTrace {
+    /// The ground actions started, in order: what "the robot does" regardless of the target.
+    pub fn skill_starts(&self) -> Vec<String> {
+        self.events
+            .iter()
+            .filter_map(|event| match event {
+                TraceEvent::SkillStart { action, .. } => Some(action.to_string()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// `(tick, event name, action)` of every skill event, for readable assertions.
+    pub fn skill_events(&self) -> Vec<(u64, &'static str, String)> {
+        self.events
+            .iter()
+            .filter_map(|event| match event {
+                TraceEvent::SkillStart { tick, action, .. } => Some((*tick, "start", action.to_string())),
+                TraceEvent::SkillSuccess { tick, action, .. } => Some((*tick, "success", action.to_string())),
+                TraceEvent::SkillFailure { tick, action, .. } => Some((*tick, "failure", action.to_string())),
+                TraceEvent::SkillCancel { tick, action, .. } => Some((*tick, "cancel", action.to_string())),
+                _ => None,
+            })
+            .collect()
+    }
+
+    pub fn summary(&self) -> Option<&RunSummary> {
+        self.events.iter().rev().find_map(|event| match event {
+            TraceEvent::End { summary } => Some(summary.as_ref()),
+            _ => None,
+        })
+    }
+}
+
+/// Writes one JSON object per event and line (`policyc run --trace OUT.jsonl`).
+///
+/// An I/O error stops further writing and is kept for [`JsonlTrace::finish`], so a full disk
+/// does not abort the robot's run but is still reported.
+pub struct JsonlTrace<Out: Write> {
+    out: Out,
+    error: Option<io::Error>,
+}
+
+impl<Out: Write> JsonlTrace<Out> {
+    pub fn new(out: Out) -> Self {
+        JsonlTrace { out, error: None }
+    }
+
+    /// Flush and hand back the writer, or the first I/O error met while writing.
+    pub fn finish(mut self) -> io::Result<Out> {
+        if let Some(error) = self.error.take() {
+            return Err(error);
+        }
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+impl<Out: Write> TraceSink for JsonlTrace<Out> {
+    fn record(&mut self, event: &TraceEvent<'_>) {
+        if self.error.is_some() {
+            return;
+        }
+        let written = serde_json::to_writer(&mut self.out, event)
+            .map_err(io::Error::from)
+            .and_then(|()| self.out.write_all(b"\n"));
+        if let Err(error) = written {
+            self.error = Some(error);
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// The policy reached its goal (BT: the root succeeded and no disturbance is pending;
+    /// FSM, seq-FSM: the SUCCESS outcome was reached).
+    Success,
+    /// The policy gave up (the sequential FSM after a skill failure).
+    Failure,
+    /// `max_ticks` ran out first.
+    TickLimit,
+    /// The runtime chattering detector stopped two actions that kept undoing each other.
+    Chattering,
+}
+
+impl Outcome {
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Success => "success",
+            Outcome::Failure => "failure",
+            Outcome::TickLimit => "tick-limit",
+            Outcome::Chattering => "chattering",
+        }
+    }
+}
+
+/// How often one ground action was started and how each call ended.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct SkillCounts {
+    pub starts: u64,
+    pub successes: u64,
+    pub failures: u64,
+    pub cancels: u64,
+}
+
+/// The result of a run: how it ended and what the robot did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// `bt`, `fsm`, `seq-fsm` or `hfsm`.
+    pub target: String,
+    pub outcome: Outcome,
+    /// One sentence for people: "goal reached", "Pick(cube) failed: grasp slipped", ….
+    pub reason: String,
+    /// Ticks executed.
+    pub ticks: u64,
+    /// World time at the end (seconds in the simulator, ticks in the symbolic world).
+    pub time: f64,
+    /// Whether every goal of the task holds in the world when the run ends.
+    pub goal_holds: bool,
+    /// Per ground action (`MoveTo(cube)`), in name order.
+    pub skills: BTreeMap<String, SkillCounts>,
+    pub skill_starts: u64,
+    pub skill_failures: u64,
+    /// Running skills the executor cancelled to run something else (or to stop).
+    pub preemptions: u64,
+    /// Skill failures after which the policy went on and started another skill.
+    pub recoveries: u64,
+}
+
+impl RunSummary {
+    /// A successful run whose goal holds at the end: what `policyc run` exits 0 for.
+    pub fn is_success(&self) -> bool {
+        self.outcome == Outcome::Success && self.goal_holds
+    }
+}

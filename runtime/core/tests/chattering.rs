@@ -1,0 +1,92 @@
+//! The chattering example (Place's pre-conditions in the wrong order), compiled with
+//! `--allow chattering`: the runtime detector stops every reactive target and names the two
+//! actions that keep undoing each other.
+
+mod common;
+
+use common::*;
+use policyc_runtime::{ChatterLimit, Outcome, RunConfig};
+
+#[test]
+fn the_runtime_detector_stops_the_chattering_example_and_names_both_moves() {
+    let cases = examples(true);
+    assert_eq!(cases.len(), 1, "examples/chattering.pol compiles with --allow chattering");
+    let case = &cases[0];
+    assert_eq!(case.bt.len(), 14);
+    for target in ["bt", "hfsm", "fsm"] {
+        let run = case.run(target, "", 0, &RunConfig::default());
+        if target == "fsm" && fsm_plan_ends_in_success(case) {
+            // The lowering cut the nominal plan where the BT came back to a state it had been in
+            // (`PlanEnd::Repeats`) and wired the last step to SUCCESS: this FSM does not loop,
+            // it ends "successfully" after two moves with the goal false. The runtime reports
+            // exactly that; `is_success()` is false, so `policyc run` still exits non-zero.
+            assert_eq!(run.summary.outcome, Outcome::Success, "{}", run.summary.reason);
+            assert!(!run.summary.goal_holds);
+            assert!(!run.summary.is_success());
+            assert_eq!(run.trace.skill_starts(), ["MoveTo(delivery)", "MoveTo(cube)"]);
+            continue;
+        }
+        assert_eq!(run.summary.outcome, Outcome::Chattering, "{target}: {}", run.summary.reason);
+        assert!(!run.summary.goal_holds);
+        let reason = &run.summary.reason;
+        assert!(
+            reason.contains("MoveTo(delivery) and MoveTo(cube)")
+                || reason.contains("MoveTo(cube) and MoveTo(delivery)"),
+            "{target}: {reason}"
+        );
+        assert!(reason.contains("keep preempting each other"), "{reason}");
+        // It stops within a few rounds of the loop, far from the tick limit.
+        assert!(run.summary.ticks < 100, "{target}: {} ticks", run.summary.ticks);
+        let starts = run.trace.skill_starts();
+        assert_eq!(&starts[..3], ["MoveTo(delivery)", "MoveTo(cube)", "Pick(cube)"], "{target}");
+        assert_eq!(starts[3], "MoveTo(delivery)", "{target}: back to the station: the loop");
+    }
+}
+
+/// Whether the FSM's nominal plan was cut short (the BT repeats a state) and its last step's
+/// Success leads straight to SUCCESS.
+fn fsm_plan_ends_in_success(case: &Compiled) -> bool {
+    use policyc_ir::fsm::{Outcome as IrOutcome, PlanEnd, StateKind, Trigger};
+    let Some(success) = case.fsm.maybe_success() else { return false };
+    let last_step =
+        case.fsm.state_ids().filter(|&id| matches!(case.fsm.state(id).kind, StateKind::Step { .. })).last();
+    case.fsm.plan.end == PlanEnd::Repeats
+        && last_step.is_some_and(|last| {
+            case.fsm.transitions.iter().any(|t| {
+                t.source == last && t.target == success && t.trigger == Trigger::Outcome(IrOutcome::Success)
+            })
+        })
+}
+
+#[test]
+fn the_sequential_fsm_of_the_chattering_example_does_not_reach_the_goal() {
+    let case = &examples(true)[0];
+    let run = case.run("seq-fsm", "", 0, &RunConfig::default());
+    assert!(!run.summary.is_success(), "{:?}", run.summary);
+    assert!(!run.summary.goal_holds);
+}
+
+#[test]
+fn without_the_detector_the_chattering_example_runs_into_the_tick_limit() {
+    let cases = examples(true);
+    let case = &cases[0];
+    let config = RunConfig { max_ticks: 300, chatter: None };
+    let run = case.run("bt", "", 0, &config);
+    assert_eq!(run.summary.outcome, Outcome::TickLimit);
+    assert_eq!(run.summary.ticks, 300);
+    let moves = run.summary.skills["MoveTo(delivery)"].starts;
+    assert!(moves > 20, "the robot drove to the station {moves} times");
+}
+
+#[test]
+fn a_larger_limit_lets_the_loop_run_longer_before_stopping() {
+    let case = &examples(true)[0];
+    let strict = case.run("bt", "", 0, &RunConfig::default()).summary.ticks;
+    let lenient = RunConfig {
+        chatter: Some(ChatterLimit { max_preemptions: 10, window_ticks: 1_000 }),
+        ..RunConfig::default()
+    };
+    let relaxed = case.run("bt", "", 0, &lenient);
+    assert_eq!(relaxed.summary.outcome, Outcome::Chattering);
+    assert!(relaxed.summary.ticks > strict, "{} vs {strict}", relaxed.summary.ticks);
+}

@@ -1,0 +1,771 @@
+//! The robot's skills against the physics world, one [`Skill`] implementation each, the
+//! same whatever target (BT, FSM, HFSM) runs them.
+//!
+//! A skill is a small state machine: `start` issues commands to the world (plan a path,
+//! move the arm), `poll` watches the world's state after each tick and reports Running,
+//! Success or Failure (with a reason), `cancel` stops the base and the arm where they are.
+//! The effects follow the declared ones of `stdlib/moma.pol`: Pick leaves the arm holding
+//! the cube out in front (`del ArmTucked`); Place and Search put the arm back as it was.
+
+use crate::geometry::Pose2;
+use crate::nav::{NavProfile, MOVE_PROFILE, SAFE_MOVE_PROFILE};
+use crate::record::EventKind;
+use crate::spec::Role;
+use crate::world::{ArmConfig, NavStatus, ObjectRef, SimWorld};
+use policyc_ir::model::EntityId;
+use policyc_runtime::skill::{Skill, Status};
+
+/// A fresh instance of the skill called `name`.
+pub(crate) fn maybe_skill(name: &str) -> Option<Box<dyn Skill<SimWorld>>> {
+    Some(match name {
+        "MoveTo" => Box::new(MoveTo::new("MoveTo", MOVE_PROFILE)),
+        "SafeMoveTo" => Box::new(MoveTo::new("SafeMoveTo", SAFE_MOVE_PROFILE)),
+        "Pick" => Box::new(Pick::default()),
+        "Place" => Box::new(Place::default()),
+        "TuckArm" => Box::new(TuckArm::default()),
+        "Search" => Box::new(Search::default()),
+        "Recharge" => Box::new(Recharge::default()),
+        "Dock" => Box::new(Dock::default()),
+        "ShutDown" => Box::new(ShutDown::default()),
+        _ => return None,
+    })
+}
+
+/// Bookkeeping every skill shares: the label for the plot, the outcome's reason.
+#[derive(Debug, Default)]
+struct Run {
+    label: &'static str,
+    reason: Option<String>,
+}
+
+impl Run {
+    fn started(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.reason = None;
+        let names: Vec<String> = args
+            .iter()
+            .map(|&e| world.object_of(e).map_or_else(|_| "?".to_string(), |o| world.object_name(o).to_string()))
+            .collect();
+        let text =
+            if names.is_empty() { self.label.to_string() } else { format!("{}({})", self.label, names.join(", ")) };
+        world.set_active_skill(Some(self.label));
+        world.record(EventKind::SkillStarted, text);
+    }
+
+    fn succeed(&mut self, world: &mut SimWorld) -> Status {
+        world.set_active_skill(None);
+        world.record(EventKind::SkillSucceeded, format!("{} succeeded", self.label));
+        Status::Success
+    }
+
+    fn fail(&mut self, world: &mut SimWorld, reason: impl Into<String>) -> Status {
+        let reason = reason.into();
+        world.set_active_skill(None);
+        world.record(EventKind::SkillFailed, format!("{} failed: {reason}", self.label));
+        self.reason = Some(reason);
+        Status::Failure
+    }
+
+    fn cancelled(&mut self, world: &mut SimWorld) {
+        world.set_active_skill(None);
+        world.record(EventKind::SkillCancelled, format!("{} cancelled", self.label));
+    }
+}
+
+/// A failure decided in `start`, reported by the first `poll`.
+fn early(reason: Result<(), String>) -> Option<String> {
+    reason.err()
+}
+
+// ----- MoveTo / SafeMoveTo -------------------------------------------------------------
+
+/// Drive to where the robot works at the target (a table's or station's working side; for
+/// a cube, the side of the table it lies on, facing it), around obstacles.
+#[derive(Debug)]
+pub struct MoveTo {
+    run: Run,
+    profile: NavProfile,
+    failed: Option<String>,
+}
+
+impl MoveTo {
+    fn new(label: &'static str, profile: NavProfile) -> Self {
+        MoveTo { run: Run { label, reason: None }, profile, failed: None }
+    }
+}
+
+impl Skill<SimWorld> for MoveTo {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        self.failed = early((|| {
+            let target = world.arg(args, 0)?;
+            let goal = world.target_pose(target)?;
+            world.note_move_start(goal);
+            world.begin_navigation(goal, self.profile)
+        })());
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        if let Some(reason) = self.failed.take() {
+            return self.run.fail(world, reason);
+        }
+        match world.navigation() {
+            NavStatus::Moving => Status::Running,
+            NavStatus::Arrived => {
+                world.stop_base();
+                self.run.succeed(world)
+            }
+            NavStatus::Failed(reason) => {
+                world.stop_base();
+                self.run.fail(world, reason)
+            }
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        world.stop_base();
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
+
+// ----- Pick ----------------------------------------------------------------------------
+
+#[derive(Debug, Default, PartialEq)]
+enum PickPhase {
+    #[default]
+    Reaching,
+    Lifting,
+    AlreadyHeld,
+    Failed(String),
+}
+
+/// Reach for a cube within the arm's reach, grasp it (the cube is attached to the gripper)
+/// and lift it out in front.
+#[derive(Debug)]
+pub struct Pick {
+    run: Run,
+    cube: usize,
+    phase: PickPhase,
+}
+
+impl Default for Pick {
+    fn default() -> Self {
+        Pick { run: Run { label: "Pick", reason: None }, cube: 0, phase: PickPhase::Reaching }
+    }
+}
+
+impl Skill<SimWorld> for Pick {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        self.phase = match world.arg(args, 0) {
+            Err(reason) => PickPhase::Failed(reason),
+            Ok(ObjectRef::Surface(s)) => {
+                PickPhase::Failed(format!("`{}` is not a cube", world.object_name(ObjectRef::Surface(s))))
+            }
+            Ok(ObjectRef::Cube(c)) => {
+                self.cube = c;
+                if world.held_cube() == Some(c) {
+                    PickPhase::AlreadyHeld
+                } else if let Some(other) = world.held_cube() {
+                    PickPhase::Failed(format!("the gripper already holds `{}`", world.cube_name(other)))
+                } else if world.battery_empty() {
+                    PickPhase::Failed("battery empty".to_string())
+                } else {
+                    let p = world.cube_position(c);
+                    if world.within_reach(p) {
+                        world.begin_reach(p);
+                        PickPhase::Reaching
+                    } else {
+                        PickPhase::Failed("out of reach".to_string())
+                    }
+                }
+            }
+        };
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        match std::mem::take(&mut self.phase) {
+            PickPhase::Failed(reason) => self.run.fail(world, reason),
+            PickPhase::AlreadyHeld => self.run.succeed(world),
+            PickPhase::Reaching if !world.arm_settled() => {
+                self.phase = PickPhase::Reaching;
+                if world.battery_empty() {
+                    return self.run.fail(world, "battery empty");
+                }
+                Status::Running
+            }
+            PickPhase::Reaching => match world.grasp(self.cube) {
+                Ok(()) => {
+                    world.begin_arm(ArmConfig::Carry);
+                    self.phase = PickPhase::Lifting;
+                    Status::Running
+                }
+                Err(reason) => {
+                    world.begin_arm(ArmConfig::Carry);
+                    self.run.fail(world, reason)
+                }
+            },
+            PickPhase::Lifting if !world.arm_settled() => {
+                self.phase = PickPhase::Lifting;
+                Status::Running
+            }
+            PickPhase::Lifting => self.run.succeed(world),
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        world.freeze_arm();
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
+
+// ----- Place ---------------------------------------------------------------------------
+
+#[derive(Debug, Default, PartialEq)]
+enum PlacePhase {
+    #[default]
+    Lowering,
+    Settling { since: f64 },
+    Failed(String),
+}
+
+/// Longest wait for a released cube to come to rest.
+const SETTLE_TIMEOUT: f64 = 5.0;
+
+/// Lower the held cube onto a free spot of the surface within reach, release it (it settles
+/// by physics), put the arm back as it was, and check the cube lies on the surface.
+#[derive(Debug)]
+pub struct Place {
+    run: Run,
+    cube: usize,
+    surface: usize,
+    restore: Option<ArmConfig>,
+    phase: PlacePhase,
+}
+
+impl Default for Place {
+    fn default() -> Self {
+        Place { run: Run { label: "Place", reason: None }, cube: 0, surface: 0, restore: None, phase: PlacePhase::Lowering }
+    }
+}
+
+impl Skill<SimWorld> for Place {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        self.phase = (|| {
+            let ObjectRef::Cube(c) = world.arg(args, 0)? else {
+                return Err("the first argument of Place is not a cube".to_string());
+            };
+            let at = world.arg(args, 1)?;
+            let ObjectRef::Surface(s) = at else {
+                return Err(format!("cannot place on `{}`: not a table or station", world.object_name(at)));
+            };
+            if world.held_cube() != Some(c) {
+                return Err(format!("not holding `{}`", world.cube_name(c)));
+            }
+            if world.battery_empty() {
+                return Err("battery empty".to_string());
+            }
+            let point = world.maybe_place_point(c, s).ok_or("out of reach")?;
+            self.cube = c;
+            self.surface = s;
+            self.restore = Some(match world.arm_config() {
+                ArmConfig::Tucked => ArmConfig::Tucked,
+                _ => ArmConfig::Carry,
+            });
+            world.begin_reach(point);
+            Ok(PlacePhase::Lowering)
+        })()
+        .unwrap_or_else(PlacePhase::Failed);
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        match std::mem::take(&mut self.phase) {
+            PlacePhase::Failed(reason) => self.run.fail(world, reason),
+            PlacePhase::Lowering if !world.arm_settled() => {
+                self.phase = PlacePhase::Lowering;
+                if world.battery_empty() {
+                    return self.run.fail(world, "battery empty");
+                }
+                Status::Running
+            }
+            PlacePhase::Lowering => {
+                if world.held_cube() != Some(self.cube) {
+                    return self.run.fail(world, "grasp slipped");
+                }
+                world.release();
+                world.begin_arm(self.restore.unwrap_or(ArmConfig::Carry));
+                self.phase = PlacePhase::Settling { since: world_time(world) };
+                Status::Running
+            }
+            PlacePhase::Settling { since } => {
+                let waited = world_time(world) - since;
+                let resting = world.cube_resting(self.cube);
+                if (world.arm_settled() && resting) || waited >= SETTLE_TIMEOUT {
+                    if world.object_at(ObjectRef::Cube(self.cube), ObjectRef::Surface(self.surface)) {
+                        self.run.succeed(world)
+                    } else {
+                        self.run.fail(world, "the cube did not come to rest on the surface")
+                    }
+                } else {
+                    self.phase = PlacePhase::Settling { since };
+                    Status::Running
+                }
+            }
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        world.freeze_arm();
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
+
+fn world_time(world: &SimWorld) -> f64 {
+    policyc_runtime::skill::World::time(world)
+}
+
+// ----- TuckArm -------------------------------------------------------------------------
+
+/// Fold the arm into its compact configuration (a held cube stays in the gripper).
+#[derive(Debug)]
+pub struct TuckArm {
+    run: Run,
+    failed: Option<String>,
+}
+
+impl Default for TuckArm {
+    fn default() -> Self {
+        TuckArm { run: Run { label: "TuckArm", reason: None }, failed: None }
+    }
+}
+
+impl Skill<SimWorld> for TuckArm {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        self.failed = world.battery_empty().then(|| "battery empty".to_string());
+        if self.failed.is_none() {
+            world.begin_arm(ArmConfig::Tucked);
+        }
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        if let Some(reason) = self.failed.take() {
+            return self.run.fail(world, reason);
+        }
+        if world.arm_tucked() {
+            self.run.succeed(world)
+        } else if world.battery_empty() {
+            self.run.fail(world, "battery empty")
+        } else {
+            Status::Running
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        world.freeze_arm();
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
+
+// ----- Search --------------------------------------------------------------------------
+
+#[derive(Debug, Default, PartialEq)]
+enum SearchPhase {
+    #[default]
+    Driving,
+    Looking { since: f64 },
+    Restoring,
+    Failed(String),
+    Done,
+}
+
+/// Seconds the camera looks at a table before the markers are read.
+const INSPECT_SECONDS: f64 = 0.5;
+
+/// Visit the fetch tables' viewpoints (nearest first), look at each with the wrist camera,
+/// and stop when the target's marker is seen (markers of other cubes seen on the way are
+/// found too). Fails with "marker not found" after the last viewpoint.
+#[derive(Debug)]
+pub struct Search {
+    run: Run,
+    cube: usize,
+    viewpoints: Vec<Pose2>,
+    next: usize,
+    restore: ArmConfig,
+    phase: SearchPhase,
+}
+
+impl Default for Search {
+    fn default() -> Self {
+        Search {
+            run: Run { label: "Search", reason: None },
+            cube: 0,
+            viewpoints: Vec::new(),
+            next: 0,
+            restore: ArmConfig::Tucked,
+            phase: SearchPhase::Driving,
+        }
+    }
+}
+
+impl Search {
+    /// Drive to the next viewpoint, skipping those the base cannot reach now.
+    fn drive_to_next(&mut self, world: &mut SimWorld) -> SearchPhase {
+        while self.next < self.viewpoints.len() {
+            let goal = self.viewpoints[self.next];
+            self.next += 1;
+            if world.begin_navigation(goal, MOVE_PROFILE).is_ok() {
+                return SearchPhase::Driving;
+            }
+        }
+        SearchPhase::Failed("marker not found".to_string())
+    }
+}
+
+impl Skill<SimWorld> for Search {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        self.next = 0;
+        self.restore = match world.arm_config() {
+            ArmConfig::Tucked => ArmConfig::Tucked,
+            _ => ArmConfig::Carry,
+        };
+        self.phase = match world.arg(args, 0) {
+            Err(reason) => SearchPhase::Failed(reason),
+            Ok(ObjectRef::Surface(_)) => SearchPhase::Failed("Search looks for a cube's marker".to_string()),
+            Ok(ObjectRef::Cube(c)) => {
+                self.cube = c;
+                if world.found(ObjectRef::Cube(c)) {
+                    SearchPhase::Done
+                } else {
+                    // Greedy nearest-first tour from where the robot stands.
+                    let lab = std::sync::Arc::clone(world.lab());
+                    let mut left: Vec<Pose2> = lab.surfaces_with(Role::Fetch).map(|s| lab.viewpoint(s)).collect();
+                    let mut from = world.robot_pose().position();
+                    self.viewpoints.clear();
+                    while !left.is_empty() {
+                        let (i, _) = left.iter().enumerate().fold((0, f64::INFINITY), |(bi, bd), (i, v)| {
+                            let d = (v.position() - from).norm();
+                            if d < bd - 1e-12 { (i, d) } else { (bi, bd) }
+                        });
+                        let v = left.remove(i);
+                        from = v.position();
+                        self.viewpoints.push(v);
+                    }
+                    self.drive_to_next(world)
+                }
+            }
+        };
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        match std::mem::take(&mut self.phase) {
+            SearchPhase::Failed(reason) => {
+                world.stop_base();
+                self.run.fail(world, reason)
+            }
+            SearchPhase::Done => self.run.succeed(world),
+            SearchPhase::Driving => match world.navigation() {
+                NavStatus::Moving => {
+                    self.phase = SearchPhase::Driving;
+                    Status::Running
+                }
+                NavStatus::Arrived => {
+                    world.stop_base();
+                    world.begin_arm(ArmConfig::Look);
+                    self.phase = SearchPhase::Looking { since: f64::INFINITY };
+                    Status::Running
+                }
+                NavStatus::Failed(_) if world.battery_empty() => self.run.fail(world, "battery empty"),
+                NavStatus::Failed(_) => match self.drive_to_next(world) {
+                    SearchPhase::Failed(reason) => self.run.fail(world, reason),
+                    phase => {
+                        self.phase = phase;
+                        Status::Running
+                    }
+                },
+            },
+            SearchPhase::Looking { since } => {
+                let now = world_time(world);
+                if !world.arm_settled() {
+                    self.phase = SearchPhase::Looking { since };
+                    return Status::Running;
+                }
+                if since == f64::INFINITY {
+                    self.phase = SearchPhase::Looking { since: now };
+                    return Status::Running;
+                }
+                if now - since + 1e-9 < INSPECT_SECONDS {
+                    self.phase = SearchPhase::Looking { since };
+                    return Status::Running;
+                }
+                world.look_for_markers();
+                if world.found(ObjectRef::Cube(self.cube)) {
+                    world.begin_arm(self.restore);
+                    self.phase = SearchPhase::Restoring;
+                    return Status::Running;
+                }
+                self.phase = self.drive_to_next(world);
+                if let SearchPhase::Failed(reason) = std::mem::take(&mut self.phase) {
+                    world.begin_arm(self.restore);
+                    return self.run.fail(world, reason);
+                }
+                Status::Running
+            }
+            SearchPhase::Restoring => {
+                if world.arm_settled() {
+                    self.run.succeed(world)
+                } else {
+                    self.phase = SearchPhase::Restoring;
+                    Status::Running
+                }
+            }
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        world.stop_base();
+        world.freeze_arm();
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
+
+// ----- Recharge ------------------------------------------------------------------------
+
+#[derive(Debug, Default, PartialEq)]
+enum RechargePhase {
+    #[default]
+    Driving,
+    Charging,
+    Failed(String),
+}
+
+/// Drive to the recharge station (the nearest, if several) and refill the battery there
+/// over time; succeeds when it is full.
+#[derive(Debug)]
+pub struct Recharge {
+    run: Run,
+    phase: RechargePhase,
+}
+
+impl Default for Recharge {
+    fn default() -> Self {
+        Recharge { run: Run { label: "Recharge", reason: None }, phase: RechargePhase::Driving }
+    }
+}
+
+/// The surface with `role` nearest to the robot's current position.
+fn nearest_with(world: &SimWorld, role: Role) -> Option<usize> {
+    let lab = world.lab();
+    let here = world.robot_pose().position();
+    lab.surfaces_with(role).fold(None, |best: Option<(usize, f64)>, s| {
+        let d = (lab.approach_pose(s).position() - here).norm();
+        match best {
+            Some((_, bd)) if bd <= d => best,
+            _ => Some((s, d)),
+        }
+    })
+    .map(|(s, _)| s)
+}
+
+impl Skill<SimWorld> for Recharge {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        self.phase = match nearest_with(world, Role::Recharge) {
+            None => RechargePhase::Failed("no recharge station in this world".to_string()),
+            Some(s) => {
+                let goal = world.lab().approach_pose(s);
+                match world.begin_navigation(goal, MOVE_PROFILE) {
+                    Ok(()) => RechargePhase::Driving,
+                    Err(reason) => RechargePhase::Failed(reason),
+                }
+            }
+        };
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        match std::mem::take(&mut self.phase) {
+            RechargePhase::Failed(reason) => self.run.fail(world, reason),
+            RechargePhase::Driving => match world.navigation() {
+                NavStatus::Moving => {
+                    self.phase = RechargePhase::Driving;
+                    Status::Running
+                }
+                NavStatus::Arrived => {
+                    world.stop_base();
+                    world.begin_charging();
+                    self.phase = RechargePhase::Charging;
+                    Status::Running
+                }
+                NavStatus::Failed(reason) => {
+                    world.stop_base();
+                    self.run.fail(world, reason)
+                }
+            },
+            RechargePhase::Charging => {
+                if world.battery() >= 1.0 - 1e-9 {
+                    world.stop_charging();
+                    world.note_recharged();
+                    self.run.succeed(world)
+                } else {
+                    self.phase = RechargePhase::Charging;
+                    Status::Running
+                }
+            }
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        world.stop_base();
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
+
+// ----- Dock ----------------------------------------------------------------------------
+
+#[derive(Debug, Default, PartialEq)]
+enum DockPhase {
+    #[default]
+    Approaching,
+    Docking,
+    Failed(String),
+}
+
+/// The last centimetres of docking are driven slowly and straight.
+const DOCK_SPEED: f64 = 0.1;
+
+/// Drive to the inspection table and dock at it (closer than the working distance).
+#[derive(Debug)]
+pub struct Dock {
+    run: Run,
+    table: usize,
+    phase: DockPhase,
+}
+
+impl Default for Dock {
+    fn default() -> Self {
+        Dock { run: Run { label: "Dock", reason: None }, table: 0, phase: DockPhase::Approaching }
+    }
+}
+
+impl Skill<SimWorld> for Dock {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        self.phase = match nearest_with(world, Role::Dock) {
+            None => DockPhase::Failed("no inspection table (a dock) in this world".to_string()),
+            Some(s) => {
+                self.table = s;
+                let goal = world.lab().approach_pose(s);
+                match world.begin_navigation(goal, MOVE_PROFILE) {
+                    Ok(()) => DockPhase::Approaching,
+                    Err(reason) => DockPhase::Failed(reason),
+                }
+            }
+        };
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        match std::mem::take(&mut self.phase) {
+            DockPhase::Failed(reason) => self.run.fail(world, reason),
+            phase @ (DockPhase::Approaching | DockPhase::Docking) => match world.navigation() {
+                NavStatus::Moving => {
+                    self.phase = phase;
+                    Status::Running
+                }
+                NavStatus::Arrived if phase == DockPhase::Approaching => {
+                    let dock = world.lab().dock_pose(self.table);
+                    world.begin_straight(dock, DOCK_SPEED);
+                    self.phase = DockPhase::Docking;
+                    Status::Running
+                }
+                NavStatus::Arrived => {
+                    world.stop_base();
+                    world.set_docked();
+                    self.run.succeed(world)
+                }
+                NavStatus::Failed(reason) => {
+                    world.stop_base();
+                    self.run.fail(world, reason)
+                }
+            },
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        world.stop_base();
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
+
+// ----- ShutDown ------------------------------------------------------------------------
+
+/// Seconds to stop and power down.
+const SHUTDOWN_SECONDS: f64 = 1.0;
+
+/// Stop all motion and power down; while the emergency stop is pressed the robot stays
+/// down (skills started meanwhile wait), and it powers up again when it is released.
+#[derive(Debug)]
+pub struct ShutDown {
+    run: Run,
+    since: f64,
+}
+
+impl Default for ShutDown {
+    fn default() -> Self {
+        ShutDown { run: Run { label: "ShutDown", reason: None }, since: 0.0 }
+    }
+}
+
+impl Skill<SimWorld> for ShutDown {
+    fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
+        self.run.started(world, args);
+        world.stop_base();
+        world.freeze_arm();
+        self.since = world_time(world);
+    }
+
+    fn poll(&mut self, world: &mut SimWorld) -> Status {
+        if world_time(world) - self.since + 1e-9 >= SHUTDOWN_SECONDS {
+            world.shut_down();
+            self.run.succeed(world)
+        } else {
+            Status::Running
+        }
+    }
+
+    fn cancel(&mut self, world: &mut SimWorld) {
+        self.run.cancelled(world);
+    }
+
+    fn failure_reason(&self) -> Option<&str> {
+        self.run.reason.as_deref()
+    }
+}
