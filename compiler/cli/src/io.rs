@@ -34,7 +34,8 @@ pub fn read_source(path: &Path) -> Result<String, CliError> {
 pub fn write_atomically(path: &Path, contents: &[u8]) -> Result<(), CliError> {
     let shown = path.display();
     let folder = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let file_name = path.file_name().ok_or_else(|| CliError(format!("cannot write `{shown}`: not a file name")))?;
+    let file_name =
+        path.file_name().ok_or_else(|| CliError(format!("cannot write `{shown}`: not a file name")))?;
     let mut temporary_name = std::ffi::OsString::from(".");
     temporary_name.push(file_name);
     temporary_name.push(format!(".{}.tmp", std::process::id()));

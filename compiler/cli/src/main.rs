@@ -49,6 +49,10 @@ enum Command {
     },
     /// Compile a policy to a target and print it (or write it to `-o OUT`).
     Compile(commands::compile::CompileArgs),
+    /// Run the policy on the simulated lab (default) or the symbolic world.
+    Run(commands::run::RunArgs),
+    /// Run many simulated episodes in parallel and summarise them per target and scenario.
+    Batch(commands::batch::BatchArgs),
     /// The paper's metrics (nodes, edges, cyclomatic complexity, graphical/active elements, effort).
     Metrics(commands::metrics::MetricsArgs),
     /// Exact graph edit distance between two policies' compiled structures, with the edit script.
@@ -66,6 +70,8 @@ fn main() -> ExitCode {
         Command::Check { files, allow } => commands::check::run(&files, &allow, format),
         Command::Fmt { files, check } => commands::fmt::run(&files, check, format),
         Command::Compile(args) => commands::compile::run(&args, format),
+        Command::Run(args) => commands::run::run(&args, format),
+        Command::Batch(args) => commands::batch::run(&args, format),
         Command::Metrics(args) => commands::metrics::run(&args, format),
         Command::Diff(args) => commands::diff::run(&args, format),
         Command::Verify(args) => commands::verify::run(&args, format),

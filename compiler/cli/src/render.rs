@@ -94,7 +94,8 @@ fn write_human(
         if diagnostic.primary.message.is_empty() { "here" } else { diagnostic.primary.message.as_str() };
     report = report.with_label(Label::new((name_of(primary), clamp(primary))).with_message(primary_message));
     for label in &diagnostic.labels {
-        report = report.with_label(Label::new((name_of(label.span), clamp(label.span))).with_message(&label.message));
+        report = report
+            .with_label(Label::new((name_of(label.span), clamp(label.span))).with_message(&label.message));
     }
     for note in &diagnostic.notes {
         report = report.with_note(note);

@@ -88,7 +88,11 @@ fn bench_stages(c: &mut Criterion) {
                     let (tree, _) = policyc_syntax::parser::parse(file, text);
                     (sources, vec![(file, tree)])
                 },
-                |(mut sources, mut asts)| policyc_sema::resolve::resolve(&mut sources, &mut asts, &Stdlib),
+                // The trees are returned so that freeing them is not measured.
+                |(mut sources, mut asts)| {
+                    let resolved = policyc_sema::resolve::resolve(&mut sources, &mut asts, &Stdlib);
+                    (resolved, sources, asts)
+                },
                 BatchSize::LargeInput,
             )
         });

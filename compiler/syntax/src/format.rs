@@ -17,7 +17,7 @@
 
 use crate::diagnostic::Diagnostic;
 use crate::lexer::{lex, SpannedToken, Token};
-use crate::parser::parse;
+use crate::parser::parse_lexed;
 use crate::span::FileId;
 
 /// Indentation of one level: clauses in a body, continuation lines of a broken clause.
@@ -26,12 +26,12 @@ const INDENT: usize = 4;
 /// Format a whole file. Files with errors are refused: the errors are returned instead, so
 /// broken input is never rewritten.
 pub fn format_source(file: FileId, text: &str) -> Result<String, Vec<Diagnostic>> {
-    let (_, diagnostics) = parse(file, text);
+    let lexed = lex(file, text);
+    let (_, diagnostics) = parse_lexed(file, text, &lexed);
     let errors: Vec<Diagnostic> = diagnostics.into_iter().filter(Diagnostic::is_error).collect();
     if !errors.is_empty() {
         return Err(errors);
     }
-    let lexed = lex(file, text);
     let mut printer = Printer::new(text, &lexed.trivia);
     printer.print(&lexed.tokens);
     Ok(printer.finish())

@@ -13,7 +13,7 @@ use crate::ast::{
     SkillDecl, TaskDecl, Term, TypeDecl, UseDecl,
 };
 use crate::diagnostic::{sort_diagnostics, Code, Diagnostic};
-use crate::lexer::{lex, SpannedToken, Token};
+use crate::lexer::{lex, Lexed, SpannedToken, Token};
 use crate::span::{FileId, Span};
 use chumsky::error::LabelError;
 use chumsky::input::{Input as _, ValueInput};
@@ -151,11 +151,17 @@ pub const SYNTAX_DIAGNOSTIC_LIMIT: usize = 1000;
 /// those diagnostics cover are left out of the parse, so they are not reported twice.
 pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
     let lexed = lex(file, text);
-    let tokens = lexed.tokens;
-    let mut diagnostics = lexed.diagnostics;
-    let (items, errors) = parse_tokens(file, text, &tokens);
+    parse_lexed(file, text, &lexed)
+}
+
+/// [`parse`] for a caller that has lexed the text already (the formatter needs the tokens
+/// and comments too). The diagnostics include `lexed.diagnostics`, sorted by position.
+pub fn parse_lexed(file: FileId, text: &str, lexed: &Lexed) -> (ast::File, Vec<Diagnostic>) {
+    let tokens = &lexed.tokens;
+    let mut diagnostics = lexed.diagnostics.clone();
+    let (items, errors) = parse_tokens(file, text, tokens);
     diagnostics.extend(
-        errors.iter().take(SYNTAX_DIAGNOSTIC_LIMIT).map(|error| syntax_diagnostic(error, text, &tokens)),
+        errors.iter().take(SYNTAX_DIAGNOSTIC_LIMIT).map(|error| syntax_diagnostic(error, text, tokens)),
     );
     if let Some(first_unreported) = errors.get(SYNTAX_DIAGNOSTIC_LIMIT) {
         diagnostics.push(

@@ -137,13 +137,12 @@ impl Skill<SimWorld> for MoveTo {
 enum PickPhase {
     #[default]
     Reaching,
-    Lifting,
     AlreadyHeld,
     Failed(String),
 }
 
-/// Reach for a cube within the arm's reach, grasp it (the cube is attached to the gripper)
-/// and lift it out in front.
+/// Reach for a cube within the arm's reach and grasp it (the cube is attached to the
+/// gripper); the arm then lifts it out in front.
 #[derive(Debug)]
 pub struct Pick {
     run: Run,
@@ -197,27 +196,22 @@ impl Skill<SimWorld> for Pick {
                 }
                 Status::Running
             }
-            PickPhase::Reaching => match world.grasp(self.cube) {
-                Ok(()) => {
-                    world.begin_arm(ArmConfig::Carry);
-                    self.phase = PickPhase::Lifting;
-                    Status::Running
+            // `InHand` turns true at the grasp, so Pick succeeds right then; the arm lifts
+            // the cube out in front while the next skill runs.
+            PickPhase::Reaching => {
+                let grasped = world.grasp(self.cube);
+                world.begin_arm(ArmConfig::Carry);
+                match grasped {
+                    Ok(()) => self.run.succeed(world),
+                    Err(reason) => self.run.fail(world, reason),
                 }
-                Err(reason) => {
-                    world.begin_arm(ArmConfig::Carry);
-                    self.run.fail(world, reason)
-                }
-            },
-            PickPhase::Lifting if !world.arm_settled() => {
-                self.phase = PickPhase::Lifting;
-                Status::Running
             }
-            PickPhase::Lifting => self.run.succeed(world),
         }
     }
 
     fn cancel(&mut self, world: &mut SimWorld) {
-        world.freeze_arm();
+        // Halted before the grasp: the arm comes back from the reach.
+        world.begin_arm(ArmConfig::Carry);
         self.run.cancelled(world);
     }
 
@@ -239,8 +233,8 @@ enum PlacePhase {
 /// Longest wait for a released cube to come to rest.
 const SETTLE_TIMEOUT: f64 = 5.0;
 
-/// Lower the held cube onto a free spot of the surface within reach, release it (it settles
-/// by physics), put the arm back as it was, and check the cube lies on the surface.
+/// Lower the held cube onto a free spot of the surface within reach and release it (physics
+/// settles it); succeeds when the cube lies on the surface. The arm goes back as it was.
 #[derive(Debug)]
 pub struct Place {
     run: Run,
@@ -302,6 +296,11 @@ impl Skill<SimWorld> for Place {
                 }
                 world.release();
                 world.begin_arm(self.restore.unwrap_or(ArmConfig::Carry));
+                // Set down on the top, the cube rests there at once (`ObjectAt` turns true in
+                // this tick); physics settles it from here on.
+                if world.object_at(ObjectRef::Cube(self.cube), ObjectRef::Surface(self.surface)) {
+                    return self.run.succeed(world);
+                }
                 self.phase = PlacePhase::Settling { since: world_time(world) };
                 Status::Running
             }
@@ -323,7 +322,7 @@ impl Skill<SimWorld> for Place {
     }
 
     fn cancel(&mut self, world: &mut SimWorld) {
-        world.freeze_arm();
+        world.begin_arm(self.restore.unwrap_or(ArmConfig::Carry));
         self.run.cancelled(world);
     }
 
@@ -357,6 +356,7 @@ impl Skill<SimWorld> for TuckArm {
         self.failed = world.battery_empty().then(|| "battery empty".to_string());
         if self.failed.is_none() {
             world.begin_arm(ArmConfig::Tucked);
+            world.set_tuck_unacknowledged(true);
         }
     }
 
@@ -364,7 +364,8 @@ impl Skill<SimWorld> for TuckArm {
         if let Some(reason) = self.failed.take() {
             return self.run.fail(world, reason);
         }
-        if world.arm_tucked() {
+        if world.arm_settled() && world.arm_config() == ArmConfig::Tucked {
+            world.set_tuck_unacknowledged(false);
             self.run.succeed(world)
         } else if world.battery_empty() {
             self.run.fail(world, "battery empty")
@@ -374,7 +375,8 @@ impl Skill<SimWorld> for TuckArm {
     }
 
     fn cancel(&mut self, world: &mut SimWorld) {
-        world.freeze_arm();
+        // The arm goes on folding: a half-tucked arm is no use to anyone.
+        world.set_tuck_unacknowledged(false);
         self.run.cancelled(world);
     }
 
@@ -390,7 +392,6 @@ enum SearchPhase {
     #[default]
     Driving,
     Looking { since: f64 },
-    Restoring,
     Failed(String),
     Done,
 }
@@ -517,9 +518,9 @@ impl Skill<SimWorld> for Search {
                 }
                 world.look_for_markers();
                 if world.found(ObjectRef::Cube(self.cube)) {
+                    // `Found` is true from this tick: succeed now, the arm folds back meanwhile.
                     world.begin_arm(self.restore);
-                    self.phase = SearchPhase::Restoring;
-                    return Status::Running;
+                    return self.run.succeed(world);
                 }
                 self.phase = self.drive_to_next(world);
                 if let SearchPhase::Failed(reason) = std::mem::take(&mut self.phase) {
@@ -528,20 +529,12 @@ impl Skill<SimWorld> for Search {
                 }
                 Status::Running
             }
-            SearchPhase::Restoring => {
-                if world.arm_settled() {
-                    self.run.succeed(world)
-                } else {
-                    self.phase = SearchPhase::Restoring;
-                    Status::Running
-                }
-            }
         }
     }
 
     fn cancel(&mut self, world: &mut SimWorld) {
         world.stop_base();
-        world.freeze_arm();
+        world.begin_arm(self.restore);
         self.run.cancelled(world);
     }
 

@@ -137,6 +137,12 @@ struct Robot {
     /// Distance driven since the current grasp, and whether this carry drops the cube.
     carried: f64,
     drop_after: Option<f64>,
+    /// The level fell below `battery.low`; only a full recharge clears it (the battery
+    /// management's "needs charge" flag, so a robot at 20.1 % does not stop charging).
+    needs_charge: bool,
+    /// TuckArm started a motion it has not yet seen finish: `ArmTucked` waits for it, so the
+    /// condition turns true in the same tick the skill succeeds.
+    tuck_unacknowledged: bool,
 }
 
 #[derive(Debug)]
@@ -332,6 +338,8 @@ impl SimWorld {
             shut_down: false,
             carried: 0.0,
             drop_after: None,
+            needs_charge: spec.battery.initial < spec.battery.low,
+            tuck_unacknowledged: false,
         };
         let stats = RunStats { battery_final: robot.battery, battery_min: robot.battery, ..RunStats::default() };
         let mut world = SimWorld {
@@ -497,9 +505,14 @@ impl SimWorld {
         }
     }
 
-    /// `RobotAt(x)`: the base is within tolerance of the pose it works at `x` from. Docked at
-    /// the inspection table counts as being at it.
+    /// `RobotAt(x)`: the base stands still within tolerance of the pose it works at `x` from
+    /// (driving past does not count, and a navigation that has arrived counts once its skill
+    /// has seen it, so the condition turns true in the tick the skill succeeds). Docked at the
+    /// inspection table counts as being at it.
     pub fn robot_at(&self, object: ObjectRef) -> bool {
+        if matches!(self.robot.base, Base::Driving(_) | Base::Arrived) {
+            return false;
+        }
         if let ObjectRef::Surface(s) = object {
             if self.docked() && self.lab.spec.surfaces[s].role == Role::Dock && self.robot.pose.is_near(&self.lab.dock_pose(s), POSITION_TOLERANCE, YAW_TOLERANCE) {
                 return true;
@@ -522,8 +535,10 @@ impl SimWorld {
         }
     }
 
+    /// `BatteryOk`: the level is at least `battery.low`, and it has been fully recharged
+    /// since it last fell below.
     pub fn battery_ok(&self) -> bool {
-        self.robot.battery >= self.lab.spec.battery.low
+        !self.robot.needs_charge && self.robot.battery >= self.lab.spec.battery.low
     }
 
     pub fn found(&self, object: ObjectRef) -> bool {
@@ -535,7 +550,11 @@ impl SimWorld {
     }
 
     pub fn arm_tucked(&self) -> bool {
-        self.robot.arm.settled() && self.robot.arm.target == ArmConfig::Tucked
+        self.robot.arm.settled() && self.robot.arm.target == ArmConfig::Tucked && !self.robot.tuck_unacknowledged
+    }
+
+    pub(crate) fn set_tuck_unacknowledged(&mut self, pending: bool) {
+        self.robot.tuck_unacknowledged = pending;
     }
 
     pub fn emergency_active(&self) -> bool {
@@ -740,6 +759,7 @@ impl SimWorld {
     }
 
     pub(crate) fn note_recharged(&mut self) {
+        self.robot.needs_charge = false;
         self.stats.recharges += 1;
         self.record(EventKind::Note, "battery recharged".to_string());
     }
@@ -767,6 +787,9 @@ impl SimWorld {
 
     /// Stop the arm where it is.
     pub(crate) fn freeze_arm(&mut self) {
+        if self.robot.arm.settled() {
+            return;
+        }
         let here = self.robot.arm.gripper();
         self.robot.arm = Arm { from: here, target: ArmConfig::Reach(here), elapsed: 0.0, duration: 0.0 };
     }
@@ -868,7 +891,8 @@ impl SimWorld {
         for i in -nx..=nx {
             for j in -ny..=ny {
                 let p = s.footprint.to_world(Point::new(i as f64 * spacing, j as f64 * spacing));
-                let z = s.height + size / 2.0 + 0.02;
+                // Released half a millimetre above the top: the cube is at rest on it at once.
+                let z = s.height + size / 2.0 + 0.0005;
                 let point = [p.x, p.y, z];
                 let crowded = (0..self.cubes.len()).any(|o| {
                     o != c && (self.cube_point(o) - p).norm() < spacing * 0.9 && self.cube_position(o)[2] > s.height
@@ -972,6 +996,9 @@ impl SimWorld {
                 self.robot.base = Base::Failed("battery empty".to_string());
             }
         }
+        if self.robot.battery < battery.low {
+            self.robot.needs_charge = true;
+        }
         self.stats.battery_min = self.stats.battery_min.min(self.robot.battery);
         self.stats.distance_driven += driven;
 
@@ -1064,11 +1091,11 @@ impl SimWorld {
     /// The held cube rides in the gripper (teleported: it is kinematic and nothing touches it).
     fn update_held_cube(&mut self) {
         let Some(c) = self.robot.held else { return };
+        // The fingers close around the cube's middle: its centre is the gripper point.
         let g = self.gripper_position();
-        let half = self.cubes[c].size / 2.0;
         let yaw = self.robot.pose.yaw;
         let body = &mut self.physics.bodies[self.cubes[c].body];
-        body.set_position(yaw_pose(g[0], g[1], g[2] - half, yaw), false);
+        body.set_position(yaw_pose(g[0], g[1], g[2], yaw), false);
         self.queries_stale = true;
     }
 
@@ -1146,6 +1173,9 @@ impl SimWorld {
 
     fn set_battery(&mut self, level: f64) {
         self.robot.battery = level;
+        if level < self.lab.spec.battery.low {
+            self.robot.needs_charge = true;
+        }
         self.stats.disturbances += 1;
         self.record(EventKind::Disturbance, format!("battery drops to {:.0} %", level * 100.0));
     }
@@ -1276,6 +1306,31 @@ impl World for SimWorld {
 
     fn advance(&mut self) {
         self.step_world();
+    }
+
+    /// Disturbances that will still happen on their own, whatever the robot does next: timed
+    /// ones not yet fired, obstacles not yet appeared, and a person about to move a cube that
+    /// rests where the trigger watches. Those waiting for the robot to act (a grasp, a carry,
+    /// a MoveTo) or drawn at random do not keep a finished run going.
+    fn disturbances_pending(&self) -> bool {
+        if !self.pending_obstacles.is_empty() {
+            return true;
+        }
+        self.disturbances.iter().any(|d| {
+            !d.fired
+                && match &d.disturbance {
+                    Disturbance::BatteryLevel { when: BatteryWhen::At(_), .. } => true,
+                    Disturbance::Emergency { .. } => true,
+                    Disturbance::MoveCube { when: MoveWhen::At(_), .. } => true,
+                    Disturbance::MoveCube { cube, when: MoveWhen::AfterRestingAt { surface, .. }, .. } => {
+                        match (self.lab.spec.maybe_cube(cube), self.lab.spec.maybe_surface(surface)) {
+                            (Some(c), Some(s)) => self.cubes[c].resting_since.is_some_and(|(on, _)| on == s),
+                            _ => false,
+                        }
+                    }
+                    _ => false,
+                }
+        })
     }
 
     fn time(&self) -> f64 {

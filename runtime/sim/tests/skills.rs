@@ -184,6 +184,7 @@ fn tuck_arm_tucks_and_place_keeps_it() {
     assert!(lab.holds("ArmTucked", &[]) && lab.holds("InHand", &["cube"]));
     assert_eq!(lab.run("MoveTo", &["delivery"]), OK);
     assert_eq!(lab.run("Place", &["cube", "delivery"]), OK);
+    lab.wait(2.0);
     assert!(lab.holds("ArmTucked", &[]), "Place puts the arm back as it was");
 }
 
@@ -224,6 +225,7 @@ fn search_finds_a_marker_with_the_camera() {
     }
     assert_eq!(lab.run("Search", &["cube4"]), OK);
     assert!(lab.holds("Found", &["cube4"]));
+    lab.wait(3.0);
     assert!(lab.holds("ArmTucked", &[]), "the arm is back as it was");
     let seen = lab.world.recorder().events.iter().filter(|e| e.text.starts_with("marker of")).count();
     assert!(seen >= 1);

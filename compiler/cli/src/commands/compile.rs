@@ -68,10 +68,11 @@ pub struct CompileArgs {
 }
 
 pub fn run(args: &CompileArgs, format: MessageFormat) -> Result<ExitCode, CliError> {
-    let (analysis, task) = match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), format)? {
-        Ok(found) => found,
-        Err(code) => return Ok(code),
-    };
+    let (analysis, task) =
+        match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), format)? {
+            Ok(found) => found,
+            Err(code) => return Ok(code),
+        };
     let text = crate::commands::emit(&analysis, task, args.target, args.emit)?;
     write_output(args.output.as_deref(), &text)?;
     Ok(ExitCode::SUCCESS)

@@ -40,15 +40,12 @@ pub fn run(args: &DiffArgs, message_format: MessageFormat) -> Result<ExitCode, C
     );
     let text = match args.format {
         Format::Json => {
-            serde_json::to_string(&report).map_err(|err| CliError(format!("cannot encode JSON: {err}")))? + "\n"
+            serde_json::to_string(&report).map_err(|err| CliError(format!("cannot encode JSON: {err}")))?
+                + "\n"
         }
         Format::Table => {
-            let mut out = format!(
-                "{} → {} ({})\n",
-                args.old.display(),
-                args.new.display(),
-                args.target.name()
-            );
+            let mut out =
+                format!("{} → {} ({})\n", args.old.display(), args.new.display(), args.target.name());
             out += &format!("unlabeled GED: {}\n", bounds(&report.unlabeled));
             out += &format!("labeled GED:   {}\n", bounds(&report.labeled));
             if report.edit_script.is_empty() {

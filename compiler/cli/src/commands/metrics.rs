@@ -21,10 +21,11 @@ pub struct MetricsArgs {
 }
 
 pub fn run(args: &MetricsArgs, message_format: MessageFormat) -> Result<ExitCode, CliError> {
-    let (analysis, task) = match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), message_format)? {
-        Ok(found) => found,
-        Err(code) => return Ok(code),
-    };
+    let (analysis, task) =
+        match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), message_format)? {
+            Ok(found) => found,
+            Err(code) => return Ok(code),
+        };
     let bt = expect_bt(&analysis, task)?;
     let all = task_metrics(bt, &analysis.model);
     let targets: Vec<Target> = match args.target {

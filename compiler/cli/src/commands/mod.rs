@@ -1,10 +1,12 @@
 //! One module per `policyc` sub-command, plus the front-end plumbing they share.
 
+pub mod batch;
 pub mod check;
 pub mod compile;
 pub mod diff;
 pub mod fmt;
 pub mod metrics;
+pub mod run;
 pub mod verify;
 
 use crate::io::{read_source, CliError};
@@ -93,7 +95,12 @@ pub fn expect_bt(analysis: &Analysis, task: usize) -> Result<&policyc_ir::bt::Bt
 }
 
 /// Render task `task` of `analysis` for `target` as `emit`.
-pub fn emit(analysis: &Analysis, task: usize, target: compile::Target, emit: compile::Emit) -> Result<String, CliError> {
+pub fn emit(
+    analysis: &Analysis,
+    task: usize,
+    target: compile::Target,
+    emit: compile::Emit,
+) -> Result<String, CliError> {
     use compile::{Emit, Target};
     use policyc_ir::emit::{bt as bt_emit, fsm as fsm_emit};
     use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};

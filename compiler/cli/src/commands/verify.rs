@@ -23,10 +23,11 @@ pub struct VerifyArgs {
 }
 
 pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode, CliError> {
-    let (analysis, task) = match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), message_format)? {
-        Ok(found) => found,
-        Err(code) => return Ok(code),
-    };
+    let (analysis, task) =
+        match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), message_format)? {
+            Ok(found) => found,
+            Err(code) => return Ok(code),
+        };
     let bt = expect_bt(&analysis, task)?;
     let mut options = VerifyOptions::default();
     if let Some(seed) = args.seed {

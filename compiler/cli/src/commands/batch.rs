@@ -1,0 +1,246 @@
+//! `policyc batch FILE --targets bt,fsm,hfsm --scenarios nominal,… --episodes N [--jobs N]
+//! [--seed S] [--shard I/N] [--out results.jsonl]`: many simulated episodes in parallel.
+//!
+//! Episode `k` (counted over targets × scenarios × episodes, in that order) always runs with
+//! seed `S + k`, and shard `I/N` runs the episodes with `k % N == I`; so shards run on several
+//! machines produce exactly the records of one big run, and merge by concatenation.
+
+use super::{analyze_for_task, expect_bt};
+use crate::commands::compile::Target;
+use crate::commands::run::{load_lab, load_scenario};
+use crate::io::{write_atomically, write_output, CliError};
+use crate::render::MessageFormat;
+use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
+use policyc_runtime::{NoTrace, Policy, RunConfig};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct BatchArgs {
+    file: PathBuf,
+    /// Comma-separated targets.
+    #[arg(long, value_delimiter = ',', default_value = "bt,fsm,hfsm")]
+    targets: Vec<Target>,
+    /// Comma-separated scenario names or scenario files.
+    #[arg(long, value_delimiter = ',', default_value = "nominal")]
+    scenarios: Vec<String>,
+    /// Episodes per target and scenario.
+    #[arg(long, default_value_t = 10)]
+    episodes: u64,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Seed of episode 0; episode k uses seed + k.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Run only shard I of N (0-based), e.g. `--shard 3/8`.
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<(u64, u64)>,
+    /// Write one JSON record per episode here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// `lab` (default) or a world TOML file.
+    #[arg(long, default_value = "lab")]
+    world: String,
+    /// Simulated-time budget of one episode, in seconds.
+    #[arg(long, default_value_t = 900.0)]
+    max_time: f64,
+    #[arg(long)]
+    task: Option<String>,
+}
+
+fn parse_shard(text: &str) -> Result<(u64, u64), String> {
+    let usage = || format!("`{text}` is not a shard: write I/N with 0 <= I < N, e.g. 0/4");
+    let (index, count) = text.split_once('/').ok_or_else(usage)?;
+    let index: u64 = index.trim().parse().map_err(|_| usage())?;
+    let count: u64 = count.trim().parse().map_err(|_| usage())?;
+    if count == 0 || index >= count {
+        return Err(usage());
+    }
+    Ok((index, count))
+}
+
+/// One episode's result: a line of `--out`.
+#[derive(Serialize, Clone)]
+struct EpisodeRecord {
+    episode: u64,
+    target: &'static str,
+    scenario: String,
+    seed: u64,
+    outcome: &'static str,
+    success: bool,
+    reason: String,
+    sim_time: f64,
+    ticks: u64,
+    skill_starts: u64,
+    skill_failures: u64,
+    preemptions: u64,
+    recoveries: u64,
+    distance_driven: f64,
+    recharges: u32,
+}
+
+pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError> {
+    if args.world == "symbolic" {
+        return Err(CliError(
+            "`policyc batch` runs simulated episodes: use `--world lab` or a world file".into(),
+        ));
+    }
+    let (analysis, task) =
+        match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), format)? {
+            Ok(found) => found,
+            Err(code) => return Ok(code),
+        };
+    let model = &analysis.model;
+    let bt = expect_bt(&analysis, task)?;
+    let lab = load_lab(&args.world)?;
+    let scenarios: Vec<(String, policyc_sim::Scenario)> = args
+        .scenarios
+        .iter()
+        .map(|name| load_scenario(name).map(|s| (name.clone(), s)))
+        .collect::<Result<_, _>>()?;
+
+    // Lower each target once; episodes share the structures read-only.
+    let fsm = lower_fsm(bt, model);
+    let seq_fsm = lower_seq_fsm(bt, model);
+    let hfsm = lower_hfsm(bt, model);
+    let policy_of = |target: Target| match target {
+        Target::Bt => Policy::Bt(bt),
+        Target::Fsm => Policy::Fsm(&fsm),
+        Target::SeqFsm => Policy::Fsm(&seq_fsm),
+        Target::Hfsm => Policy::Hfsm(&hfsm),
+    };
+
+    // Check the bindings once, so a naming mistake is one clear error, not N failed episodes.
+    {
+        let mut probe = policyc_sim::SimWorld::new(lab.clone(), &scenarios[0].1, args.seed)
+            .map_err(|err| CliError(format!("scenario `{}`: {err}", scenarios[0].0)))?;
+        if let Err(err) = probe.bind(model) {
+            eprintln!("error: {err}");
+            return Ok(ExitCode::from(1));
+        }
+        for &target in &args.targets {
+            if let Err(missing) =
+                policyc_runtime::Session::new(&policy_of(target), model, &probe, &RunConfig::default())
+            {
+                eprintln!("error: cannot run `{}`: {missing}", bt.task);
+                return Ok(ExitCode::from(1));
+            }
+        }
+    }
+
+    let mut episodes = Vec::new();
+    let mut k = 0u64;
+    for &target in &args.targets {
+        for (scenario_index, _) in scenarios.iter().enumerate() {
+            for _ in 0..args.episodes {
+                if args.shard.is_none_or(|(index, count)| k % count == index) {
+                    episodes.push((k, target, scenario_index));
+                }
+                k += 1;
+            }
+        }
+    }
+
+    let max_ticks = (args.max_time / policyc_sim::TICK).ceil().max(1.0) as u64;
+    let config = RunConfig { max_ticks, ..RunConfig::default() };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .map_err(|err| CliError(format!("cannot start worker threads: {err}")))?;
+    let progress = indicatif::ProgressBar::new(episodes.len() as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} episodes, {elapsed} (eta {eta})")
+    {
+        progress.set_style(style);
+    }
+    let results: Vec<Result<EpisodeRecord, String>> = pool.install(|| {
+        episodes
+            .par_iter()
+            .map(|&(k, target, scenario_index)| {
+                let (scenario_name, scenario) = &scenarios[scenario_index];
+                let seed = args.seed.wrapping_add(k);
+                let mut world =
+                    policyc_sim::SimWorld::new(lab.clone(), scenario, seed).map_err(|e| e.to_string())?;
+                world.bind(model).map_err(|e| e.to_string())?;
+                let summary =
+                    policyc_runtime::run(&policy_of(target), model, &mut world, &config, &mut NoTrace)
+                        .map_err(|e| e.to_string())?;
+                let stats = world.stats();
+                progress.inc(1);
+                Ok(EpisodeRecord {
+                    episode: k,
+                    target: target.name(),
+                    scenario: scenario_name.clone(),
+                    seed,
+                    outcome: summary.outcome.name(),
+                    success: summary.is_success(),
+                    reason: summary.reason,
+                    sim_time: stats.sim_time,
+                    ticks: summary.ticks,
+                    skill_starts: summary.skill_starts,
+                    skill_failures: summary.skill_failures,
+                    preemptions: summary.preemptions,
+                    recoveries: summary.recoveries,
+                    distance_driven: stats.distance_driven,
+                    recharges: stats.recharges,
+                })
+            })
+            .collect()
+    });
+    progress.finish_and_clear();
+    let records: Vec<EpisodeRecord> = results.into_iter().collect::<Result<_, _>>().map_err(CliError)?;
+
+    if let Some(path) = &args.out {
+        let mut jsonl = String::new();
+        for record in &records {
+            jsonl += &serde_json::to_string(record).map_err(|err| CliError(err.to_string()))?;
+            jsonl.push('\n');
+        }
+        write_atomically(path, jsonl.as_bytes())?;
+    }
+    write_output(None, &summary_table(&records, &args.targets, &scenarios))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Success rate, mean and 95th-percentile sim time, mean recoveries per target × scenario.
+fn summary_table(
+    records: &[EpisodeRecord],
+    targets: &[Target],
+    scenarios: &[(String, policyc_sim::Scenario)],
+) -> String {
+    let mut out = format!(
+        "{:<8} {:<22} {:>8} {:>8} {:>10} {:>10} {:>10}\n",
+        "target", "scenario", "episodes", "success", "mean time", "p95 time", "recoveries"
+    );
+    for &target in targets {
+        for (scenario, _) in scenarios {
+            let rows: Vec<&EpisodeRecord> =
+                records.iter().filter(|r| r.target == target.name() && &r.scenario == scenario).collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let n = rows.len() as f64;
+            let successes = rows.iter().filter(|r| r.success).count() as f64;
+            let mut times: Vec<f64> = rows.iter().map(|r| r.sim_time).collect();
+            times.sort_by(f64::total_cmp);
+            let mean = times.iter().sum::<f64>() / n;
+            // Nearest-rank percentile.
+            let p95 = times[((0.95 * n).ceil() as usize).clamp(1, times.len()) - 1];
+            let recoveries = rows.iter().map(|r| r.recoveries as f64).sum::<f64>() / n;
+            out += &format!(
+                "{:<8} {:<22} {:>8} {:>7.0}% {:>9.1}s {:>9.1}s {:>10.2}\n",
+                target.name(),
+                scenario,
+                rows.len(),
+                100.0 * successes / n,
+                mean,
+                p95,
+                recoveries
+            );
+        }
+    }
+    out
+}

@@ -1,0 +1,302 @@
+//! `policyc run FILE --target T [--world lab|symbolic|W.toml] [--scenario S] [--seed N]
+//! [--trace OUT.jsonl] [--plot OUT.svg] [--max-time SECONDS] [--max-ticks N]`: run the policy
+//! on the simulated lab (the default) or the symbolic world and print a summary.
+//!
+//! Exit codes: 0 when the run succeeded and the goal holds at the end; 3 when it ran but ended
+//! otherwise (failure, tick limit, chattering); 1 for errors in the policy (including names the
+//! world does not know); 2 for usage and I/O errors.
+
+use super::{analyze_for_task, expect_bt, options};
+use crate::io::{read_source, write_atomically, CliError};
+use crate::render::MessageFormat;
+use crate::Allow;
+use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
+use policyc_runtime::{JsonlTrace, NoTrace, Policy, RunConfig, RunSummary, Session, Step, TraceSink, World};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Exit code of a run that executed but did not reach its goal.
+pub const EXIT_RUN_FAILED: u8 = 3;
+
+#[derive(clap::Args, Clone)]
+pub struct RunArgs {
+    pub file: PathBuf,
+    #[arg(long, value_enum)]
+    pub target: super::compile::Target,
+    /// `lab` (the embedded simulated lab, default), `symbolic` (declared effects only, no
+    /// physics), or a world TOML file.
+    #[arg(long, default_value = "lab")]
+    pub world: String,
+    /// A scenario by name (nominal, battery-drain, cube-moved-after-done, nav-blocked,
+    /// grasp-failure, cube-dropped, emergency) or a scenario TOML file.
+    #[arg(long, default_value = "nominal")]
+    pub scenario: String,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write the trace (one JSON object per line) here.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// Write a top-down SVG of the robot's path (simulated worlds only).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Stop after this much simulated time (simulated worlds; default 900 s).
+    #[arg(long)]
+    pub max_time: Option<f64>,
+    /// Stop after this many ticks (overrides --max-time).
+    #[arg(long)]
+    pub max_ticks: Option<u64>,
+    /// The task to run when the file has several.
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Turn these errors into warnings (e.g. run a chattering policy to watch it chatter).
+    #[arg(long, value_enum)]
+    pub allow: Vec<Allow>,
+}
+
+/// Default simulated-time budget of one run.
+const DEFAULT_MAX_TIME: f64 = 900.0;
+/// Default tick budget of a symbolic run.
+const DEFAULT_SYMBOLIC_TICKS: u64 = 10_000;
+
+pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> {
+    let (analysis, task) =
+        match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), format)? {
+            Ok(found) => found,
+            Err(code) => return Ok(code),
+        };
+    let model = &analysis.model;
+    let bt = expect_bt(&analysis, task)?;
+    let lowered_fsm;
+    let lowered_hfsm;
+    let policy = match args.target {
+        super::compile::Target::Bt => Policy::Bt(bt),
+        super::compile::Target::Fsm => {
+            lowered_fsm = lower_fsm(bt, model);
+            Policy::Fsm(&lowered_fsm)
+        }
+        super::compile::Target::SeqFsm => {
+            lowered_fsm = lower_seq_fsm(bt, model);
+            Policy::Fsm(&lowered_fsm)
+        }
+        super::compile::Target::Hfsm => {
+            lowered_hfsm = lower_hfsm(bt, model);
+            Policy::Hfsm(&lowered_hfsm)
+        }
+    };
+
+    let started = std::time::Instant::now();
+    if args.world == "symbolic" {
+        if args.plot.is_some() {
+            return Err(CliError(
+                "`--plot` needs a simulated world; the symbolic world has no geometry".into(),
+            ));
+        }
+        let scenario = if args.scenario == "nominal" {
+            policyc_runtime::Scenario::default()
+        } else {
+            let path = Path::new(&args.scenario);
+            if !path.exists() {
+                return Err(CliError(format!(
+                    "the symbolic world takes a scenario TOML file, and `{}` is not one (named scenarios belong to the simulated lab)",
+                    args.scenario
+                )));
+            }
+            let text = read_source(path)?;
+            policyc_runtime::Scenario::parse(&text, model)
+                .map_err(|err| CliError(format!("{}: {err}", path.display())))?
+        };
+        let mut world = policyc_runtime::SymbolicWorld::new(model, &scenario, args.seed);
+        let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS));
+        let summary =
+            match drive(&policy, model, &mut world, &config, args.trace.as_deref(), |_| String::new())? {
+                Ok(summary) => summary,
+                Err(code) => return Ok(code),
+            };
+        print_summary(&summary, None, started.elapsed().as_secs_f64());
+        return Ok(exit_for(&summary));
+    }
+
+    let lab = load_lab(&args.world)?;
+    let scenario = load_scenario(&args.scenario)?;
+    let mut world = policyc_sim::SimWorld::new(lab, &scenario, args.seed)
+        .map_err(|err| CliError(format!("scenario `{}`: {err}", args.scenario)))?;
+    if let Err(err) = world.bind(model) {
+        eprintln!("error: {err}");
+        return Ok(ExitCode::from(1));
+    }
+    let max_ticks = args.max_ticks.unwrap_or_else(|| {
+        (args.max_time.unwrap_or(DEFAULT_MAX_TIME) / policyc_sim::TICK).ceil().max(1.0) as u64
+    });
+    let config = run_config(max_ticks);
+    let summary = match drive(
+        &policy,
+        model,
+        &mut world,
+        &config,
+        args.trace.as_deref(),
+        |w: &policyc_sim::SimWorld| {
+            let live = w.live_status();
+            format!(
+                "t={:>6.1} s  battery {:>3.0}%  {}",
+                live.sim_time,
+                live.battery * 100.0,
+                live.active_skill.unwrap_or("-")
+            )
+        },
+    )? {
+        Ok(summary) => summary,
+        Err(code) => return Ok(code),
+    };
+    let wall = started.elapsed().as_secs_f64();
+    print_summary(&summary, Some(&world.stats()), wall);
+    if let Some(path) = &args.plot {
+        let title = format!("{} — {} on {} ({})", bt.task, policy.target_name(), args.world, args.scenario);
+        let svg = policyc_sim::plot::render_svg(&world, &title)
+            .map_err(|err| CliError(format!("cannot draw the plot: {err}")))?;
+        write_atomically(path, svg.as_bytes())?;
+    }
+    Ok(exit_for(&summary))
+}
+
+fn run_config(max_ticks: u64) -> RunConfig {
+    RunConfig { max_ticks, ..RunConfig::default() }
+}
+
+fn exit_for(summary: &RunSummary) -> ExitCode {
+    if summary.is_success() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_RUN_FAILED)
+    }
+}
+
+/// The world named by `--world`: `lab` or a world file.
+pub fn load_lab(world: &str) -> Result<std::sync::Arc<policyc_sim::Lab>, CliError> {
+    if world == "lab" {
+        return policyc_sim::Lab::default_lab().map_err(|err| CliError(format!("the embedded lab: {err}")));
+    }
+    let path = Path::new(world);
+    if !path.exists() {
+        return Err(CliError(format!(
+            "no world `{world}`: use `lab` (the default), `symbolic`, or the path of a world TOML file"
+        )));
+    }
+    let text = read_source(path)?;
+    policyc_sim::Lab::from_toml(&text, &path.display().to_string()).map_err(|err| CliError(err.to_string()))
+}
+
+/// The scenario named by `--scenario`: a built-in name or a scenario file.
+pub fn load_scenario(scenario: &str) -> Result<policyc_sim::Scenario, CliError> {
+    if let Some(named) = policyc_sim::Scenario::named(scenario) {
+        return Ok(named);
+    }
+    let path = Path::new(scenario);
+    if !path.exists() {
+        return Err(CliError(format!(
+            "no scenario `{scenario}`: use one of {} or the path of a scenario TOML file",
+            policyc_sim::NAMED_SCENARIOS.join(", ")
+        )));
+    }
+    let text = read_source(path)?;
+    policyc_sim::Scenario::from_toml(&text, &path.display().to_string())
+        .map_err(|err| CliError(err.to_string()))
+}
+
+/// Run to the end, with an optional JSONL trace (written to a temporary file and renamed at
+/// the end) and a live progress line on a terminal. `Err(code)` when the run cannot start.
+fn drive<W: World>(
+    policy: &Policy<'_>,
+    model: &policyc_ir::model::Model,
+    world: &mut W,
+    config: &RunConfig,
+    trace_path: Option<&Path>,
+    live_line: impl Fn(&W) -> String,
+) -> Result<Result<RunSummary, ExitCode>, CliError> {
+    let mut session = match Session::new(policy, model, world, config) {
+        Ok(session) => session,
+        Err(missing) => {
+            eprintln!("error: cannot run `{}`: {missing}", policy.task_name());
+            return Ok(Err(ExitCode::from(1)));
+        }
+    };
+    let progress = progress_bar();
+    let mut jsonl = Vec::new();
+    let summary = {
+        let mut file_trace;
+        let mut no_trace = NoTrace;
+        let trace: &mut dyn TraceSink = if trace_path.is_some() {
+            file_trace = JsonlTrace::new(&mut jsonl);
+            &mut file_trace
+        } else {
+            &mut no_trace
+        };
+        loop {
+            match session.step(world, trace) {
+                Step::Ended(summary) => break summary,
+                Step::Continue(_) => {
+                    if let Some(bar) = &progress {
+                        if session.ticks() % 10 == 0 {
+                            bar.set_message(live_line(world));
+                            bar.tick();
+                        }
+                    }
+                }
+            }
+        }
+    };
+    if let Some(bar) = progress {
+        bar.finish_and_clear();
+    }
+    if let Some(path) = trace_path {
+        write_atomically(path, &jsonl)?;
+    }
+    Ok(Ok(summary))
+}
+
+/// A live status line on stderr, only when it is a terminal.
+fn progress_bar() -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").ok()?);
+    Some(bar)
+}
+
+fn print_summary(summary: &RunSummary, stats: Option<&policyc_sim::RunStats>, wall_seconds: f64) {
+    let mut out = String::new();
+    let verdict = if summary.is_success() { "success" } else { summary.outcome.name() };
+    out += &format!("outcome: {verdict} — {}\n", summary.reason);
+    if !summary.goal_holds {
+        out += "goal: does not hold at the end\n";
+    }
+    match stats {
+        Some(stats) => {
+            out += &format!("sim time: {:.1} s in {} ticks\n", stats.sim_time, summary.ticks);
+            out +=
+                &format!("distance driven: {:.1} m, recharges: {}\n", stats.distance_driven, stats.recharges);
+            out += &format!(
+                "battery: {:.0}% at the end, {:.0}% lowest\n",
+                stats.battery_final * 100.0,
+                stats.battery_min * 100.0
+            );
+            if wall_seconds > 0.0 {
+                out += &format!("real-time factor: {:.0}×\n", stats.sim_time / wall_seconds);
+            }
+        }
+        None => out += &format!("ticks: {}\n", summary.ticks),
+    }
+    out += &format!(
+        "skills: {} started, {} failed, {} preempted, {} recoveries\n",
+        summary.skill_starts, summary.skill_failures, summary.preemptions, summary.recoveries
+    );
+    for (action, counts) in &summary.skills {
+        out += &format!(
+            "  {action}: {} started, {} succeeded, {} failed, {} cancelled\n",
+            counts.starts, counts.successes, counts.failures, counts.cancels
+        );
+    }
+    // A closed stdout is not worth an error at the end of a run.
+    let _ = crate::io::write_output(None, &out);
+}
