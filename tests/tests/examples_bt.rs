@@ -20,13 +20,15 @@ fn analyze_example(name: &str, options: Options) -> Analysis {
 }
 
 /// (Fallback, Sequence, Condition, Action) counts.
-fn counts(bt: &Bt) -> (usize, usize, usize, usize) {
+type KindCounts = (usize, usize, usize, usize);
+
+fn counts(bt: &Bt) -> KindCounts {
     let of = |kind: &str| bt.nodes.iter().filter(|n| n.kind.kind_name() == kind).count();
     (of("Fallback"), of("Sequence"), of("Condition"), of("Action"))
 }
 
 /// Every example, whether it needs `--allow chattering`, and its node counts by kind.
-const EXAMPLES: &[(&str, bool, (usize, usize, usize, usize))] = &[
+const EXAMPLES: &[(&str, bool, KindCounts)] = &[
     ("fetch.pol", false, (4, 2, 4, 4)),
     ("recharge.pol", false, (5, 3, 5, 5)),
     ("recharge_dock.pol", false, (6, 3, 6, 6)),
@@ -78,7 +80,8 @@ fn the_chattering_example_is_refused_without_allow() {
     let analysis = analyze_example("chattering.pol", Options::default());
     assert!(analysis.has_errors());
     assert!(analysis.bts[0].is_none());
-    let chattering: Vec<_> = analysis.diagnostics.iter().filter(|d| d.code == Code::ChatteringOrder).collect();
+    let chattering: Vec<_> =
+        analysis.diagnostics.iter().filter(|d| d.code == Code::ChatteringOrder).collect();
     assert_eq!(chattering.len(), 1, "{:#?}", analysis.diagnostics);
     assert_eq!(chattering[0].help.as_deref(), Some("write 'pre InHand(o), RobotAt(at)'"));
     let allowed = analyze_example("chattering.pol", Options { allow_chattering: true });

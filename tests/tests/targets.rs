@@ -71,7 +71,10 @@ fn counts_and_metrics_of_every_target() {
             (metrics.hfsm.nodes, metrics.hfsm.edges),
         ];
         if got != expected || metrics.effort != effort || !metrics.effort_exact {
-            failures.push(format!("{name}: got {got:?} effort {} (exact {})", metrics.effort, metrics.effort_exact));
+            failures.push(format!(
+                "{name}: got {got:?} effort {} (exact {})",
+                metrics.effort, metrics.effort_exact
+            ));
         }
         for target in Target::ALL {
             let m = metrics.of(target);
@@ -156,7 +159,8 @@ fn diff_json_shape() {
     let json = serde_json::to_value(&report).unwrap();
     assert_eq!(json["target"], "fsm");
     assert_eq!(json["unlabeled"], serde_json::json!({"ged": 6, "exact": true, "lower": 6, "upper": 6}));
-    let script: Vec<&str> = json["edit_script"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
+    let script: Vec<&str> =
+        json["edit_script"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
     assert!(script.contains(&"add node Step Dock"), "{script:?}");
     assert!(script.contains(&"remove edge Place(cube, delivery) -> SUCCESS [success]"), "{script:?}");
 }
@@ -174,7 +178,10 @@ fn every_emitter_on_every_example() {
             well_formed(&emit::fsm_scxml(&fsm, &model), name);
         }
         let hfsm = lower_hfsm(&bt, &model);
-        assert!(emit::hfsm_text(&hfsm, &model).contains("Fallback#0") || bt.nodes[0].kind.kind_name() == "Sequence");
+        assert!(
+            emit::hfsm_text(&hfsm, &model).contains("Fallback#0")
+                || bt.nodes[0].kind.kind_name() == "Sequence"
+        );
         assert!(emit::hfsm_dot(&hfsm, &model).starts_with("digraph"));
         assert_eq!(emit::hfsm_json(&hfsm, &model)["containers"].as_array().unwrap().len(), bt.len());
         well_formed(&emit::hfsm_scxml(&hfsm, &model), name);

@@ -14,34 +14,47 @@ use std::fmt::Write;
 
 const URI: &str = "file:///tmp/policyc-lsp-bench/large.pol";
 
-/// A 10,000-line policy: a domain of 500 types, 3,000 entities, 800 conditions and 800 skills
-/// (with doc comments) that chain into each other, and a task of 200 goals, each of which
-/// backchains through 20 skills; comment lines pad it to exactly 10,000 lines.
+/// A 10,000-line policy in which every declaration is used: 100 types, 400 entities, 1,200
+/// conditions and 1,200 skills (with doc comments) forming 24 chains of 50 skills, and a task
+/// of 400 goals, each of which backchains through a whole chain; comment lines pad it to
+/// exactly 10,000 lines. It checks without diagnostics, so the time is the front end, the
+/// planner and the protocol, not the encoding of thousands of warnings.
 pub fn large_policy() -> String {
     let mut text = String::from("// A large generated domain for the LSP benchmark.\nuse moma\n\n");
-    for i in 0..500 {
+    for i in 0..100 {
         let _ = writeln!(text, "type Part{i}: Object");
     }
-    for i in 0..3_000 {
-        let _ = writeln!(text, "entity part{i}: Part{}", i % 500);
+    for i in 0..400 {
+        let _ = writeln!(text, "entity part{i}: Part{}", i % 100);
     }
-    for i in 0..800 {
+    for i in 0..1_200 {
         let _ = writeln!(text, "condition Stage{i}(o: Object)");
     }
-    for i in 0..800 {
+    for i in 0..1_200 {
         let pre = if i % 50 == 0 { "RobotAt(o)".to_string() } else { format!("Stage{}(o)", i - 1) };
-        let _ = writeln!(text, "// Stage {i} of the assembly line.\nskill Work{i}(o: Object) {{\n    pre  {pre}\n    post Stage{i}(o)\n    cost 2\n}}");
+        let _ = writeln!(
+            text,
+            "// Stage {i} of the assembly line.\nskill Work{i}(o: Object) {{\n    pre  {pre}\n    post Stage{i}(o)\n    cost 2\n}}"
+        );
     }
     text.push_str("\ntask Assemble {\n    always BatteryOk\n");
-    for i in 0..200 {
-        let _ = writeln!(text, "    goal Stage{}(part{i})", 19 + 50 * (i % 16));
+    for i in 0..400 {
+        let _ = writeln!(text, "    goal Stage{}(part{i})", 49 + 50 * (i % 24));
     }
     text.push_str("}\n");
-    // Pad with comments to exactly 10,000 lines.
     while text.lines().count() < 10_000 {
         text.push_str("// padding\n");
     }
     text
+}
+
+/// The compiler alone on the same text, for comparison: what the server cannot make faster.
+fn analyze_only(c: &mut Criterion) {
+    let text = large_policy();
+    let options = policyc_sema::Options::default();
+    c.bench_function("policyc_sema::analyze (10k lines)", |b| {
+        b.iter(|| policyc_sema::analyze("large.pol", &text, &policyc_sema::Stdlib, options).diagnostics.len())
+    });
 }
 
 fn did_change_to_diagnostics(c: &mut Criterion) {
@@ -61,12 +74,13 @@ fn did_change_to_diagnostics(c: &mut Criterion) {
             client.diagnostics(URI, version)
         })
     });
-    drop(client.shutdown());
+    let status = client.shutdown();
+    assert!(status.success(), "the server exited with {status}");
 }
 
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = did_change_to_diagnostics
+    targets = did_change_to_diagnostics, analyze_only
 }
 criterion_main!(benches);

@@ -28,7 +28,9 @@ fn bench_pair(c: &mut Criterion, name: &str, g1: &Graph, g2: &Graph) {
         report.unlabeled,
         report.labeled
     );
-    c.bench_function(name, |b| b.iter(|| black_box(diff_graphs(g1, g2, Target::Fsm, GedOptions::DEFAULT_BUDGET))));
+    c.bench_function(name, |b| {
+        b.iter(|| black_box(diff_graphs(g1, g2, Target::Fsm, GedOptions::DEFAULT_BUDGET)))
+    });
 }
 
 fn diffs(c: &mut Criterion) {

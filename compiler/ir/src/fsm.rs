@@ -149,7 +149,8 @@ impl Guards {
     /// readable guards stay flat; a large operand is kept as a shared child so chains of
     /// conjunctions (goal prefixes) stay linear in size.
     fn combine(&mut self, a: GuardId, b: GuardId, is_and: bool) -> GuardId {
-        let (absorbing, neutral) = if is_and { (Guards::FALSE, Guards::TRUE) } else { (Guards::TRUE, Guards::FALSE) };
+        let (absorbing, neutral) =
+            if is_and { (Guards::FALSE, Guards::TRUE) } else { (Guards::TRUE, Guards::FALSE) };
         if a == absorbing || b == absorbing {
             return absorbing;
         }
@@ -166,8 +167,12 @@ impl Guards {
         let mut operands: Vec<GuardId> = Vec::new();
         for side in [a, b] {
             match self.formula(side) {
-                Formula::And(children) if is_and && children.len() <= FLATTEN_LIMIT => operands.extend(children),
-                Formula::Or(children) if !is_and && children.len() <= FLATTEN_LIMIT => operands.extend(children),
+                Formula::And(children) if is_and && children.len() <= FLATTEN_LIMIT => {
+                    operands.extend(children)
+                }
+                Formula::Or(children) if !is_and && children.len() <= FLATTEN_LIMIT => {
+                    operands.extend(children)
+                }
                 _ => operands.push(side),
             }
         }
@@ -590,7 +595,8 @@ impl Fsm {
     /// (source, target) pair carrying the set of its labels. Vertices are in state order,
     /// edges in first-transition order, so the result is deterministic.
     pub fn graph(&self) -> DiGraph<StateId, EdgeLabels> {
-        let mut graph: DiGraph<StateId, EdgeLabels> = DiGraph::with_capacity(self.states.len(), self.transitions.len());
+        let mut graph: DiGraph<StateId, EdgeLabels> =
+            DiGraph::with_capacity(self.states.len(), self.transitions.len());
         let vertices: Vec<NodeIndex> = self.state_ids().map(|id| graph.add_node(id)).collect();
         let mut edge_of_pair: HashMap<(StateId, StateId), petgraph::graph::EdgeIndex> = HashMap::new();
         for transition in &self.transitions {

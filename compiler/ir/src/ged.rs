@@ -196,8 +196,12 @@ struct Interner {
 
 impl Interner {
     fn id(&mut self, label: &str) -> u32 {
+        if let Some(&id) = self.ids.get(label) {
+            return id;
+        }
         let next = self.ids.len() as u32;
-        *self.ids.entry(label.to_string()).or_insert(next)
+        self.ids.insert(label.to_string(), next);
+        next
     }
 }
 
@@ -517,7 +521,9 @@ fn multiset_lower_bound(g1: &Prepared, g2: &Prepared) -> u64 {
     let sorted_l1 = |mut a: Vec<u64>, mut b: Vec<u64>| -> u64 {
         a.sort_unstable_by(|x, y| y.cmp(x));
         b.sort_unstable_by(|x, y| y.cmp(x));
-        (0..a.len().max(b.len())).map(|i| a.get(i).copied().unwrap_or(0).abs_diff(b.get(i).copied().unwrap_or(0))).sum()
+        (0..a.len().max(b.len()))
+            .map(|i| a.get(i).copied().unwrap_or(0).abs_diff(b.get(i).copied().unwrap_or(0)))
+            .sum()
     };
     let degrees = |g: &Prepared, dir: u8| -> Vec<u64> {
         (0..g.n)
@@ -720,8 +726,10 @@ fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) -> Assignme
     };
     let local1: Vec<(Local, Local)> =
         rows.iter().map(|&u| (local(g1, u, &remaining1, true), local(g1, u, &remaining1, false))).collect();
-    let local2: Vec<(Local, Local)> =
-        columns.iter().map(|&v| (local(g2, v, &remaining2, true), local(g2, v, &remaining2, false))).collect();
+    let local2: Vec<(Local, Local)> = columns
+        .iter()
+        .map(|&v| (local(g2, v, &remaining2, true), local(g2, v, &remaining2, false)))
+        .collect();
 
     let (r, c) = (rows.len(), columns.len());
     let size = r + c;
@@ -733,8 +741,14 @@ fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) -> Assignme
             let exact = assignment_delta(g1, g2, partial, u, Some(v as u32)) as i64;
             let ((out_a, out_la), (in_a, in_la)) = &local1[i];
             let ((out_b, out_lb), (in_b, in_lb)) = &local2[j];
-            let half = local_bound(&mut out_a.clone(), &mut out_b.clone(), &mut out_la.clone(), &mut out_lb.clone())
-                + local_bound(&mut in_a.clone(), &mut in_b.clone(), &mut in_la.clone(), &mut in_lb.clone());
+            let half =
+                local_bound(&mut out_a.clone(), &mut out_b.clone(), &mut out_la.clone(), &mut out_lb.clone())
+                    + local_bound(
+                        &mut in_a.clone(),
+                        &mut in_b.clone(),
+                        &mut in_la.clone(),
+                        &mut in_lb.clone(),
+                    );
             let value = 2 * exact + half as i64;
             matrix[i][j] = value;
             row_costs[i][j] = value;
@@ -770,22 +784,26 @@ fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) -> Assignme
 // ---------------------------------------------------------------------------------------------
 // Upper bounds: structural matching and local search.
 
-/// Colour refinement (3 rounds of label + sorted neighbour colours), then nodes paired by equal
-/// colour at the finest level that matches, in index order; leftovers paired in index order.
-fn structural_mapping(g1: &Prepared, g2: &Prepared) -> Vec<Option<u32>> {
-    const ROUNDS: usize = 3;
+/// Colour refinement (`rounds` rounds of label + sorted neighbour colours), then nodes paired
+/// by equal colour at the finest level that matches, in index order; leftovers paired in index
+/// order. With 0 rounds: pairing by label alone.
+fn structural_mapping(g1: &Prepared, g2: &Prepared, rounds: usize) -> Vec<Option<u32>> {
     let mut colours1: Vec<Vec<u32>> = vec![g1.hint_labels.clone()];
     let mut colours2: Vec<Vec<u32>> = vec![g2.hint_labels.clone()];
     let mut table: HashMap<Vec<u32>, u32> = HashMap::new();
-    for _ in 0..ROUNDS {
+    for _ in 0..rounds {
         let refine = |g: &Prepared, previous: &[u32], table: &mut HashMap<Vec<u32>, u32>| -> Vec<u32> {
             (0..g.n)
                 .map(|u| {
                     let mut signature = vec![previous[u]];
-                    let mut out: Vec<(u32, Vec<u32>)> =
-                        g.out[u].iter().map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone())).collect();
-                    let mut inn: Vec<(u32, Vec<u32>)> =
-                        g.inn[u].iter().map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone())).collect();
+                    let mut out: Vec<(u32, Vec<u32>)> = g.out[u]
+                        .iter()
+                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone()))
+                        .collect();
+                    let mut inn: Vec<(u32, Vec<u32>)> = g.inn[u]
+                        .iter()
+                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone()))
+                        .collect();
                     out.sort();
                     inn.sort();
                     let loop_labels = g.loops[u].map(|b| g.hint_bundles[b].clone()).unwrap_or_default();
@@ -844,20 +862,133 @@ fn structural_mapping(g1: &Prepared, g2: &Prepared) -> Vec<Option<u32>> {
     mapping
 }
 
-/// First-improvement local search over relocations (a g1 node to a free g2 node or to
-/// deletion) and swaps of two g1 nodes' images, within `evaluations` cost evaluations.
-fn local_search(g1: &Prepared, g2: &Prepared, mapping: &mut Vec<Option<u32>>, cost: &mut u64, evaluations: usize) {
+/// The cost terms a move of the g1 nodes `moved` can change: their node costs, the insertion
+/// of the g2 nodes `touched` (their images before and after the move), every g1 pair incident
+/// to a moved node, and every uncovered g2 pair incident to a touched node. A covered g2 pair
+/// at a touched node has its preimage among the moved nodes, so it is counted on the g1 side.
+fn affected_cost(
+    g1: &Prepared,
+    g2: &Prepared,
+    mapping: &[Option<u32>],
+    inverse: &[Option<u32>],
+    moved: &[usize],
+    touched: &[usize],
+) -> u64 {
+    // A pair between two moved (touched) nodes is counted once, as the source's out-pair; so
+    // in-pairs from another moved node are skipped. Self-loops are counted once per node.
+    let mut cost = 0u64;
+    for &u in moved {
+        cost += match mapping[u] {
+            Some(v) => u64::from(g1.cost_labels[u] != g2.cost_labels[v as usize]),
+            None => 1,
+        };
+        let out = g1.out[u].iter().map(|&(w, b)| ((u as u32, w), b));
+        let inn = g1.inn[u]
+            .iter()
+            .filter(|&&(w, _)| !moved.contains(&(w as usize)))
+            .map(|&(w, b)| ((w, u as u32), b));
+        let loops = g1.loops[u].map(|b| ((u as u32, u as u32), b));
+        for (key, bundle) in out.chain(inn).chain(loops) {
+            cost += match (mapping[key.0 as usize], mapping[key.1 as usize]) {
+                (Some(c), Some(d)) => bundle_cost(&g1.bundles[bundle], g2.bundle(c, d)),
+                _ => g1.bundles[bundle].len() as u64,
+            };
+        }
+    }
+    for &v in touched {
+        if inverse[v].is_none() {
+            cost += 1;
+        }
+        let out = g2.out[v].iter().map(|&(w, b)| ((v as u32, w), b));
+        let inn = g2.inn[v]
+            .iter()
+            .filter(|&&(w, _)| !touched.contains(&(w as usize)))
+            .map(|&(w, b)| ((w, v as u32), b));
+        let loops = g2.loops[v].map(|b| ((v as u32, v as u32), b));
+        for (key, bundle) in out.chain(inn).chain(loops) {
+            let covered = match (inverse[key.0 as usize], inverse[key.1 as usize]) {
+                (Some(a), Some(b)) => g1.pairs.contains_key(&(a, b)),
+                _ => false,
+            };
+            if !covered {
+                cost += g2.bundles[bundle].len() as u64;
+            }
+        }
+    }
+    cost
+}
+
+/// g1 nodes that incur cost under `mapping`: deleted, relabeled, incident to a pair that
+/// costs something, or mapped next to an inserted g2 edge. Moves of other nodes rarely help.
+fn costly_nodes(
+    g1: &Prepared,
+    g2: &Prepared,
+    mapping: &[Option<u32>],
+    inverse: &[Option<u32>],
+) -> Vec<usize> {
+    let mut costly = vec![false; g1.n];
+    for u in 0..g1.n {
+        match mapping[u] {
+            None => costly[u] = true,
+            Some(v) => {
+                if g1.cost_labels[u] != g2.cost_labels[v as usize] {
+                    costly[u] = true;
+                }
+            }
+        }
+    }
+    for (&(a, b), &index) in &g1.pairs {
+        let cost = match (mapping[a as usize], mapping[b as usize]) {
+            (Some(c), Some(d)) => bundle_cost(&g1.bundles[index], g2.bundle(c, d)),
+            _ => 1,
+        };
+        if cost > 0 {
+            costly[a as usize] = true;
+            costly[b as usize] = true;
+        }
+    }
+    for &(c, d) in g2.pairs.keys() {
+        let (pc, pd) = (inverse[c as usize], inverse[d as usize]);
+        let covered = match (pc, pd) {
+            (Some(a), Some(b)) => g1.pairs.contains_key(&(a, b)),
+            _ => false,
+        };
+        if !covered {
+            for p in [pc, pd].into_iter().flatten() {
+                costly[p as usize] = true;
+            }
+        }
+    }
+    (0..g1.n).filter(|&u| costly[u]).collect()
+}
+
+/// First-improvement local search over relocations (a costly g1 node to a free g2 node or to
+/// deletion) and swaps of two costly g1 nodes' images, evaluated incrementally
+/// ([`affected_cost`]), within `evaluations` move evaluations.
+fn local_search(
+    g1: &Prepared,
+    g2: &Prepared,
+    mapping: &mut [Option<u32>],
+    cost: &mut u64,
+    evaluations: usize,
+) {
     let mut budget = evaluations;
+    let mut inverse: Vec<Option<u32>> = vec![None; g2.n];
+    for (u, v) in mapping.iter().enumerate() {
+        if let Some(v) = v {
+            inverse[*v as usize] = Some(u as u32);
+        }
+    }
     let mut improved = true;
     while improved && budget > 0 {
         improved = false;
-        let mut used = vec![false; g2.n];
-        for v in mapping.iter().flatten() {
-            used[*v as usize] = true;
-        }
-        let free: Vec<Option<u32>> =
-            (0..g2.n).filter(|&v| !used[v]).map(|v| Some(v as u32)).chain(std::iter::once(None)).collect();
-        'moves: for u in 0..g1.n {
+        let costly = costly_nodes(g1, g2, mapping, &inverse);
+        let free: Vec<Option<u32>> = (0..g2.n)
+            .filter(|&v| inverse[v].is_none())
+            .map(|v| Some(v as u32))
+            .chain(std::iter::once(None))
+            .collect();
+        'moves: for (i, &u) in costly.iter().enumerate() {
             for &target in &free {
                 if budget == 0 {
                     break 'moves;
@@ -867,16 +998,31 @@ fn local_search(g1: &Prepared, g2: &Prepared, mapping: &mut Vec<Option<u32>>, co
                 }
                 budget -= 1;
                 let previous = mapping[u];
+                let touched: Vec<usize> =
+                    [previous, target].into_iter().flatten().map(|v| v as usize).collect();
+                let before = affected_cost(g1, g2, mapping, &inverse, &[u], &touched);
                 mapping[u] = target;
-                let candidate = mapping_cost_prepared(g1, g2, mapping);
-                if candidate < *cost {
-                    *cost = candidate;
+                if let Some(p) = previous {
+                    inverse[p as usize] = None;
+                }
+                if let Some(t) = target {
+                    inverse[t as usize] = Some(u as u32);
+                }
+                let after = affected_cost(g1, g2, mapping, &inverse, &[u], &touched);
+                if after < before {
+                    *cost -= before - after;
                     improved = true;
                     break 'moves;
                 }
+                if let Some(t) = target {
+                    inverse[t as usize] = None;
+                }
+                if let Some(p) = previous {
+                    inverse[p as usize] = Some(u as u32);
+                }
                 mapping[u] = previous;
             }
-            for w in (u + 1)..g1.n {
+            for &w in &costly[i + 1..] {
                 if budget == 0 {
                     break 'moves;
                 }
@@ -884,14 +1030,27 @@ fn local_search(g1: &Prepared, g2: &Prepared, mapping: &mut Vec<Option<u32>>, co
                     continue;
                 }
                 budget -= 1;
+                let touched: Vec<usize> =
+                    [mapping[u], mapping[w]].into_iter().flatten().map(|v| v as usize).collect();
+                let before = affected_cost(g1, g2, mapping, &inverse, &[u, w], &touched);
                 mapping.swap(u, w);
-                let candidate = mapping_cost_prepared(g1, g2, mapping);
-                if candidate < *cost {
-                    *cost = candidate;
+                for x in [u, w] {
+                    if let Some(v) = mapping[x] {
+                        inverse[v as usize] = Some(x as u32);
+                    }
+                }
+                let after = affected_cost(g1, g2, mapping, &inverse, &[u, w], &touched);
+                if after < before {
+                    *cost -= before - after;
                     improved = true;
                     break 'moves;
                 }
                 mapping.swap(u, w);
+                for x in [u, w] {
+                    if let Some(v) = mapping[x] {
+                        inverse[v as usize] = Some(x as u32);
+                    }
+                }
             }
         }
     }
@@ -1012,8 +1171,17 @@ pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
     let p2 = Prepared::new(g2, options.labeled, &mut nodes, &mut edges);
 
     let mut lower = multiset_lower_bound(&p1, &p2);
-    let mut mapping = structural_mapping(&p1, &p2);
+    // Pairing by label is enough when labels are unique; refine by structure only if not.
+    let mut mapping = structural_mapping(&p1, &p2, 0);
     let mut upper = mapping_cost_prepared(&p1, &p2, &mapping);
+    if lower < upper {
+        let refined = structural_mapping(&p1, &p2, 3);
+        let cost = mapping_cost_prepared(&p1, &p2, &refined);
+        if cost < upper {
+            upper = cost;
+            mapping = refined;
+        }
+    }
     let total_nodes = p1.n + p2.n;
     let mut expansions = 0;
 
@@ -1029,8 +1197,8 @@ pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
         }
     }
     if lower < upper {
-        let evaluations = if total_nodes <= SEARCH_LIMIT { 20_000 } else { 2_000 };
-        local_search(&p1, &p2, &mut mapping, &mut upper, evaluations);
+        local_search(&p1, &p2, &mut mapping, &mut upper, 200_000);
+        debug_assert_eq!(upper, mapping_cost_prepared(&p1, &p2, &mapping));
     }
     if lower < upper && total_nodes <= SEARCH_LIMIT && options.budget > 0 {
         let mut search = Search {

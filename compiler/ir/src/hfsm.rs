@@ -90,8 +90,9 @@ pub struct Container {
     pub kind: ContainerKind,
     pub children: Vec<ContainerId>,
     pub parent: Option<ContainerId>,
-    /// For control containers: every (child, outcome) pair the child can report, in child then
-    /// Running/Success/Failure order. Empty for leaves. Execution enters child 0 first.
+    /// For control containers: every (child, outcome) pair the child can report, sorted by
+    /// child position, then Running/Success/Failure. Empty for leaves. Execution enters child 0
+    /// first.
     pub wiring: Vec<Wire>,
     /// The BT node this container mimics.
     pub bt_node: NodeId,
@@ -101,7 +102,13 @@ pub struct Container {
 impl Container {
     /// Where `outcome` of the child at `position` leads.
     pub fn maybe_wire(&self, position: usize, outcome: Outcome) -> Option<WireTarget> {
-        self.wiring.iter().find(|w| w.child == position && w.outcome == outcome).map(|w| w.target)
+        // Wires are sorted by child position (at most 3 per child): binary search, then scan.
+        let start = self.wiring.partition_point(|w| w.child < position);
+        self.wiring[start..]
+            .iter()
+            .take_while(|w| w.child == position)
+            .find(|w| w.outcome == outcome)
+            .map(|w| w.target)
     }
 }
 

@@ -60,7 +60,13 @@ pub struct Metrics {
 impl Metrics {
     /// A tree: CC 1, active elements are the nodes.
     fn of_tree(nodes: u64, edges: u64) -> Metrics {
-        Metrics { nodes, edges, cyclomatic_complexity: 1, graphical_elements: nodes + edges, active_elements: nodes }
+        Metrics {
+            nodes,
+            edges,
+            cyclomatic_complexity: 1,
+            graphical_elements: nodes + edges,
+            active_elements: nodes,
+        }
     }
 
     /// A state graph: CC = E − N + 2, every state and transition is edited by hand.
@@ -100,7 +106,11 @@ pub struct CompiledTargets {
 
 impl CompiledTargets {
     pub fn new(bt: &Bt, model: &Model) -> CompiledTargets {
-        CompiledTargets { fsm: lower_fsm(bt, model), seq_fsm: lower_seq_fsm(bt, model), hfsm: lower_hfsm(bt, model) }
+        CompiledTargets {
+            fsm: lower_fsm(bt, model),
+            seq_fsm: lower_seq_fsm(bt, model),
+            hfsm: lower_hfsm(bt, model),
+        }
     }
 }
 

@@ -172,9 +172,10 @@ pub fn verify_targets(bt: &Bt, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -
             }
         }
         let expected = bt_decision(bt, &index, &values);
-        for (target, got) in
-            [(Checked::Fsm, fsm_decision(fsm, &index, &values)), (Checked::Hfsm, hfsm_decision(hfsm, &index, &values))]
-        {
+        for (target, got) in [
+            (Checked::Fsm, fsm_decision(fsm, &index, &values)),
+            (Checked::Hfsm, hfsm_decision(hfsm, &index, &values)),
+        ] {
             if got != expected {
                 let valuation = atoms.atoms.iter().cloned().zip(values.iter().copied()).collect();
                 return VerifyReport {

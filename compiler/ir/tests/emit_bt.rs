@@ -8,8 +8,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use policyc_ir::bt::{Bt, BtGoal, BtNode, NodeId, NodeKind};
 use policyc_ir::emit::bt::{btcpp, dot, json, text};
 use policyc_ir::model::{
-    ConditionDef, ConditionId, EntityDef, EntityId, GoalKind, GroundAction, GroundAtom, Model, ParamDef, SkillDef,
-    SkillId, TypeDef, TypeId,
+    ConditionDef, ConditionId, EntityDef, EntityId, GoalKind, GroundAction, GroundAtom, Model, ParamDef,
+    SkillDef, SkillId, TypeDef, TypeId,
 };
 use policyc_syntax::{FileId, Span};
 use quick_xml::events::Event;
@@ -24,7 +24,12 @@ fn params(names: &[&str]) -> Vec<ParamDef> {
 
 /// The stdlib's conditions and skills that the baseline uses (effects are irrelevant here).
 fn model(entity_names: &[&str]) -> Model {
-    let condition = |name: &str, p: &[&str]| ConditionDef { name: name.into(), params: params(p), exclusive: false, span: span(1) };
+    let condition = |name: &str, p: &[&str]| ConditionDef {
+        name: name.into(),
+        params: params(p),
+        exclusive: false,
+        span: span(1),
+    };
     let skill = |name: &str, p: &[&str]| SkillDef {
         name: name.into(),
         params: params(p),
@@ -37,14 +42,22 @@ fn model(entity_names: &[&str]) -> Model {
     };
     Model {
         types: vec![TypeDef { name: "Location".into(), supertype: None, span: span(0) }],
-        entities: entity_names.iter().map(|n| EntityDef { name: n.to_string(), ty: TypeId(0), span: span(0) }).collect(),
+        entities: entity_names
+            .iter()
+            .map(|n| EntityDef { name: n.to_string(), ty: TypeId(0), span: span(0) })
+            .collect(),
         conditions: vec![
             condition("ObjectAt", &["o", "at"]),
             condition("InHand", &["o"]),
             condition("RobotAt", &["target"]),
             condition("BatteryOk", &[]),
         ],
-        skills: vec![skill("MoveTo", &["target"]), skill("Pick", &["o"]), skill("Place", &["o", "at"]), skill("Recharge", &[])],
+        skills: vec![
+            skill("MoveTo", &["target"]),
+            skill("Pick", &["o"]),
+            skill("Place", &["o", "at"]),
+            skill("Recharge", &[]),
+        ],
         tasks: Vec::new(),
     }
 }
@@ -66,11 +79,17 @@ fn build(task: &str, root: Spec) -> Bt {
             Spec::Seq(c) => (NodeKind::Sequence, c),
             Spec::Fall(c) => (NodeKind::Fallback, c),
             Spec::Cond(c, args) => (
-                NodeKind::Condition(GroundAtom { condition: ConditionId(c), args: args.into_iter().map(EntityId).collect() }),
+                NodeKind::Condition(GroundAtom {
+                    condition: ConditionId(c),
+                    args: args.into_iter().map(EntityId).collect(),
+                }),
                 Vec::new(),
             ),
             Spec::Act(s, args) => (
-                NodeKind::Action(GroundAction { skill: SkillId(s), args: args.into_iter().map(EntityId).collect() }),
+                NodeKind::Action(GroundAction {
+                    skill: SkillId(s),
+                    args: args.into_iter().map(EntityId).collect(),
+                }),
                 Vec::new(),
             ),
         };
@@ -83,7 +102,11 @@ fn build(task: &str, root: Spec) -> Bt {
         }
     }
     let atom = GroundAtom { condition: ConditionId(0), args: vec![EntityId(0), EntityId(1)] };
-    Bt { task: task.into(), nodes, goals: vec![BtGoal { kind: GoalKind::Achieve, atom, subtree: Bt::ROOT, span: span(5) }] }
+    Bt {
+        task: task.into(),
+        nodes,
+        goals: vec![BtGoal { kind: GoalKind::Achieve, atom, subtree: Bt::ROOT, span: span(5) }],
+    }
 }
 
 /// The paper's baseline (entities: 0 = cube, 1 = delivery).
@@ -94,7 +117,10 @@ fn baseline(task: &str) -> Bt {
         Fall(vec![
             Cond(0, vec![0, 1]),
             Seq(vec![
-                Fall(vec![Cond(1, vec![0]), Seq(vec![Fall(vec![Cond(2, vec![0]), Act(0, vec![0])]), Act(1, vec![0])])]),
+                Fall(vec![
+                    Cond(1, vec![0]),
+                    Seq(vec![Fall(vec![Cond(2, vec![0]), Act(0, vec![0])]), Act(1, vec![0])]),
+                ]),
                 Fall(vec![Cond(2, vec![1]), Act(0, vec![1])]),
                 Act(2, vec![0, 1]),
             ]),
@@ -167,7 +193,10 @@ fn json_follows_the_documented_schema() {
     assert_eq!(goal["span"], serde_json::json!({"file": 0, "start": 5, "end": 8}));
     let nodes = value["nodes"].as_array().unwrap();
     assert_eq!(nodes.len(), 14);
-    assert_eq!(nodes[0], serde_json::json!({"id": 0, "kind": "Fallback", "parent": null, "children": [1, 2], "span": {"file": 0, "start": 10, "end": 13}}));
+    assert_eq!(
+        nodes[0],
+        serde_json::json!({"id": 0, "kind": "Fallback", "parent": null, "children": [1, 2], "span": {"file": 0, "start": 10, "end": 13}})
+    );
     assert_eq!(
         nodes[13],
         serde_json::json!({"id": 13, "kind": "Action", "name": "Place", "args": ["cube", "delivery"], "parent": 2, "children": [], "span": {"file": 0, "start": 23, "end": 26}})
@@ -181,7 +210,10 @@ fn json_follows_the_documented_schema() {
     // Key order is part of the schema (stable output).
     let raw = json(&m, &bt);
     let first = raw.find("\"schema\"").unwrap();
-    assert!(first < raw.find("\"task\"").unwrap() && raw.find("\"goals\"").unwrap() < raw.find("\"nodes\"").unwrap());
+    assert!(
+        first < raw.find("\"task\"").unwrap()
+            && raw.find("\"goals\"").unwrap() < raw.find("\"nodes\"").unwrap()
+    );
 }
 
 #[test]
@@ -274,10 +306,14 @@ fn btcpp_is_loadable_v4_xml_with_a_complete_node_model() {
     assert_eq!(parsed.root.get("BTCPP_format").map(String::as_str), Some("4"));
     assert_eq!(parsed.root.get("main_tree_to_execute").map(String::as_str), Some("Fetch"));
     assert_eq!(parsed.trees, ["Fetch", "Battery"]);
-    assert_eq!(parsed.composites, BTreeSet::from(["ReactiveFallback".to_string(), "ReactiveSequence".to_string()]));
+    assert_eq!(
+        parsed.composites,
+        BTreeSet::from(["ReactiveFallback".to_string(), "ReactiveSequence".to_string()])
+    );
     assert_eq!(parsed.leaves.len(), 8 + 2);
     for (tag, attrs) in &parsed.leaves {
-        let (kind, ports) = parsed.model.get(tag).unwrap_or_else(|| panic!("{tag} missing from TreeNodesModel"));
+        let (kind, ports) =
+            parsed.model.get(tag).unwrap_or_else(|| panic!("{tag} missing from TreeNodesModel"));
         assert_eq!(ports, attrs, "ports of {tag}");
         assert!(kind == "Action" || kind == "Condition");
     }
@@ -306,7 +342,10 @@ fn an_empty_sequence_gets_a_child_bt_cpp_accepts() {
     let m = model(&[]);
     let bt = build("Idle", Spec::Seq(Vec::new()));
     let xml = btcpp(&m, &[&bt], "Idle");
-    assert!(xml.contains("<ReactiveSequence>\n            <AlwaysSuccess/>\n        </ReactiveSequence>"), "{xml}");
+    assert!(
+        xml.contains("<ReactiveSequence>\n            <AlwaysSuccess/>\n        </ReactiveSequence>"),
+        "{xml}"
+    );
     parse(&xml);
     assert_eq!(text(&m, &bt), "[-] Sequence\n");
 }

@@ -43,7 +43,8 @@ fn parse_scxml(xml: &str) -> Scxml {
                 let a = a.unwrap_or_else(|e| panic!("bad attribute: {e}"));
                 {
                     let raw: &str = &a.value;
-                    let value = quick_xml::escape::unescape(raw).unwrap_or_else(|e| panic!("bad escape: {e}"));
+                    let value =
+                        quick_xml::escape::unescape(raw).unwrap_or_else(|e| panic!("bad escape: {e}"));
                     (a.key.0.to_string(), value.into_owned())
                 }
             })
@@ -68,7 +69,8 @@ fn check_references(scxml: &Scxml) {
     assert_eq!(ids.len(), scxml.states.len(), "duplicate ids");
     for id in &ids {
         assert!(
-            id.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c)) && !id.starts_with(|c: char| c.is_ascii_digit()),
+            id.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
+                && !id.starts_with(|c: char| c.is_ascii_digit()),
             "not an XML ID: {id}"
         );
     }
@@ -89,7 +91,8 @@ fn scxml_of_the_baseline_fsm() {
     let fsm = lower_fsm(&case.bt, &case.model);
     let scxml = parse_scxml(&fsm_scxml(&fsm, &case.model));
     check_references(&scxml);
-    let states: Vec<(&str, &str)> = scxml.states.iter().map(|(id, el, _)| (id.as_str(), el.as_str())).collect();
+    let states: Vec<(&str, &str)> =
+        scxml.states.iter().map(|(id, el, _)| (id.as_str(), el.as_str())).collect();
     assert_eq!(
         states,
         [
@@ -108,12 +111,16 @@ fn scxml_of_the_baseline_fsm() {
     assert_eq!(conds[0], ("ObjectAt('cube', 'delivery')".to_string(), "SUCCESS".to_string()));
     assert_eq!(
         conds[1],
-        ("!ObjectAt('cube', 'delivery') && !InHand('cube') && !RobotAt('cube')".to_string(), "MoveTo_cube".to_string())
+        (
+            "!ObjectAt('cube', 'delivery') && !InHand('cube') && !RobotAt('cube')".to_string(),
+            "MoveTo_cube".to_string()
+        )
     );
     assert_eq!(conds.len(), 5);
     // Five Running self-loops (four steps and SELECTOR) are targetless: a targeted self-loop
     // would exit and re-enter the state, restarting the skill.
-    let running: Vec<_> = scxml.transitions.iter().filter(|(e, _, _)| e.as_deref() == Some("running")).collect();
+    let running: Vec<_> =
+        scxml.transitions.iter().filter(|(e, _, _)| e.as_deref() == Some("running")).collect();
     assert_eq!(running.len(), 5);
     assert!(running.iter().all(|(_, _, t)| t.is_none()));
 }
@@ -189,12 +196,22 @@ fn json_is_stable_and_complete() {
     assert_eq!(states, Some(7));
     assert_eq!(json["states"][1]["kind"], "alternative");
     assert_eq!(json["states"][1]["primary"], "MoveTo(cube)");
-    assert_eq!(json["transitions"][2], serde_json::json!({"source": "MoveTo(cube)", "target": "SafeMoveTo(cube)", "event": "failure", "bt_node": 8}));
-    let select = json["transitions"].as_array().and_then(|t| t.iter().find(|t| t["role"] == "select").cloned());
-    assert_eq!(select.map(|t| t["guard"].clone()), Some(serde_json::json!("not ObjectAt(cube, delivery) and not InHand(cube) and not RobotAt(cube)")));
+    assert_eq!(
+        json["transitions"][2],
+        serde_json::json!({"source": "MoveTo(cube)", "target": "SafeMoveTo(cube)", "event": "failure", "bt_node": 8})
+    );
+    let select =
+        json["transitions"].as_array().and_then(|t| t.iter().find(|t| t["role"] == "select").cloned());
+    assert_eq!(
+        select.map(|t| t["guard"].clone()),
+        Some(serde_json::json!("not ObjectAt(cube, delivery) and not InHand(cube) and not RobotAt(cube)"))
+    );
     let hjson = hfsm_json(&lower_hfsm(&case.bt, &case.model), &case.model);
     assert_eq!(hjson["flat"], serde_json::json!({"vertices": 18, "edges": 47}));
-    assert_eq!(hjson["containers"][0]["wiring"][0], serde_json::json!({"child": 0, "outcome": "success", "to": {"exit": "success"}}));
+    assert_eq!(
+        hjson["containers"][0]["wiring"][0],
+        serde_json::json!({"child": 0, "outcome": "success", "to": {"exit": "success"}})
+    );
 }
 
 #[test]

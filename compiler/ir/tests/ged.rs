@@ -60,7 +60,11 @@ fn ged_equals_brute_force_on_random_multigraphs() {
             let result = ged(&g1, &g2, options);
             assert!(result.bounds.exact, "case {case}: not proved: {:?}", result.bounds);
             assert_eq!(result.bounds.ged, expected, "case {case} labeled={labeled}: {g1:?} vs {g2:?}");
-            assert_eq!(mapping_cost(&g1, &g2, &result.mapping, labeled), expected, "case {case}: mapping cost");
+            assert_eq!(
+                mapping_cost(&g1, &g2, &result.mapping, labeled),
+                expected,
+                "case {case}: mapping cost"
+            );
             cases += 1;
         }
         if g1.edges.iter().any(|e| e.source == e.target) {
@@ -118,6 +122,7 @@ fn effort_of_the_baseline_is_15() {
 /// * HFSM: the paper's 3Δc + 4Δa + 5Δi ignores that inserting a subtree re-routes the
 ///   previous sibling's outcome edge (and a new root re-routes the old root's three outcome
 ///   edges), so the exact distances are 14, 6, 19 and 21.
+///
 /// Every value here is proved (lower bound = upper bound).
 #[test]
 fn development_steps_have_proved_distances() {
@@ -200,7 +205,10 @@ fn edit_script_of_dock_moves_the_success_edge() {
     let script = edit_script(&fsm0, &fsm1, &result.mapping, true);
     assert_eq!(script.len() as u64, result.bounds.ged);
     assert!(script.contains(&"add node Step Dock".to_string()), "{script:?}");
-    assert!(script.contains(&"remove edge Place(cube, delivery) -> SUCCESS [success]".to_string()), "{script:?}");
+    assert!(
+        script.contains(&"remove edge Place(cube, delivery) -> SUCCESS [success]".to_string()),
+        "{script:?}"
+    );
     assert!(script.contains(&"add edge Dock -> SUCCESS [success]".to_string()), "{script:?}");
 }
 
@@ -227,3 +235,40 @@ fn budget_exhaustion_reports_both_bounds() {
     assert!(found_inexact, "a budget of 1 must leave some case unproved");
 }
 
+#[test]
+fn local_search_finds_the_success_shift_on_large_fsms() {
+    // Appending a goal: old SUCCESS becomes the new goal's first step (its two in-edges exist
+    // there), so the old FSM embeds in the new one: GED = |ΔN| + |ΔE| = 4 + 16.
+    let g1 = Graph::of_fsm(
+        &{
+            let c = common::many_goals_case(60, false);
+            lower_fsm(&c.bt, &c.model)
+        },
+        &common::many_goals_case(60, false).model,
+    );
+    let c2 = common::many_goals_case(61, false);
+    let g2 = Graph::of_fsm(&lower_fsm(&c2.bt, &c2.model), &c2.model);
+    let result = ged(&g1, &g2, GedOptions::unlabeled());
+    assert_eq!(result.bounds, policyc_ir::ged::GedBounds { ged: 20, exact: true, lower: 20, upper: 20 });
+}
+
+#[test]
+#[ignore = "timing probe; run with --release -- --ignored --nocapture"]
+fn timing_probe() {
+    let small = five_cubes_case(5, false);
+    let large = five_cubes_case(5, true);
+    let g1 = Graph::of_fsm(&lower_fsm(&small.bt, &small.model), &small.model);
+    let g2 = Graph::of_fsm(&lower_fsm(&large.bt, &large.model), &large.model);
+    for labeled in [false, true] {
+        let start = std::time::Instant::now();
+        let mut r = None;
+        for _ in 0..100 {
+            r = Some(ged(&g1, &g2, GedOptions { labeled, budget: 50_000 }));
+        }
+        eprintln!(
+            "labeled={labeled}: {:?} per call, {:?}",
+            start.elapsed() / 100,
+            r.map(|r| (r.bounds, r.expansions))
+        );
+    }
+}

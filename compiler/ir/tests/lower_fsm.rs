@@ -30,20 +30,20 @@ fn hand_built_baseline() -> (Bt, policyc_ir::model::Model) {
     let cond = |name: &str, args: &[&str]| NodeKind::Condition(d.atom(name, args));
     let act = |name: &str, args: &[&str]| NodeKind::Action(d.action(name, args));
     let nodes = vec![
-        c(NodeKind::Fallback, None, &[1, 2]),                            // 0
-        c(cond("ObjectAt", &["cube", "delivery"]), Some(0), &[]),        // 1
-        c(NodeKind::Sequence, Some(0), &[3, 10, 13]),                    // 2
-        c(NodeKind::Fallback, Some(2), &[4, 5]),                         // 3
-        c(cond("InHand", &["cube"]), Some(3), &[]),                      // 4
-        c(NodeKind::Sequence, Some(3), &[6, 9]),                         // 5
-        c(NodeKind::Fallback, Some(5), &[7, 8]),                         // 6
-        c(cond("RobotAt", &["cube"]), Some(6), &[]),                     // 7
-        c(act("MoveTo", &["cube"]), Some(6), &[]),                       // 8
-        c(act("Pick", &["cube"]), Some(5), &[]),                         // 9
-        c(NodeKind::Fallback, Some(2), &[11, 12]),                       // 10
-        c(cond("RobotAt", &["delivery"]), Some(10), &[]),                // 11
-        c(act("MoveTo", &["delivery"]), Some(10), &[]),                  // 12
-        c(act("Place", &["cube", "delivery"]), Some(2), &[]),            // 13
+        c(NodeKind::Fallback, None, &[1, 2]),                     // 0
+        c(cond("ObjectAt", &["cube", "delivery"]), Some(0), &[]), // 1
+        c(NodeKind::Sequence, Some(0), &[3, 10, 13]),             // 2
+        c(NodeKind::Fallback, Some(2), &[4, 5]),                  // 3
+        c(cond("InHand", &["cube"]), Some(3), &[]),               // 4
+        c(NodeKind::Sequence, Some(3), &[6, 9]),                  // 5
+        c(NodeKind::Fallback, Some(5), &[7, 8]),                  // 6
+        c(cond("RobotAt", &["cube"]), Some(6), &[]),              // 7
+        c(act("MoveTo", &["cube"]), Some(6), &[]),                // 8
+        c(act("Pick", &["cube"]), Some(5), &[]),                  // 9
+        c(NodeKind::Fallback, Some(2), &[11, 12]),                // 10
+        c(cond("RobotAt", &["delivery"]), Some(10), &[]),         // 11
+        c(act("MoveTo", &["delivery"]), Some(10), &[]),           // 12
+        c(act("Place", &["cube", "delivery"]), Some(2), &[]),     // 13
     ];
     let goal = BtGoal {
         kind: GoalKind::Achieve,
@@ -142,10 +142,26 @@ fn full_fault_tolerant_fsm_of_the_baseline() {
             s("Place(cube, delivery)", "failure", "SELECTOR"),
             s("SELECTOR", "running", "SELECTOR"),
             s("SELECTOR", "Done: ObjectAt(cube, delivery)", "SUCCESS"),
-            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && !InHand(cube) && !RobotAt(cube)", "MoveTo(cube)"),
-            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && !InHand(cube) && RobotAt(cube)", "Pick(cube)"),
-            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && InHand(cube) && !RobotAt(delivery)", "MoveTo(delivery)"),
-            s("SELECTOR", "Select: !ObjectAt(cube, delivery) && InHand(cube) && RobotAt(delivery)", "Place(cube, delivery)"),
+            s(
+                "SELECTOR",
+                "Select: !ObjectAt(cube, delivery) && !InHand(cube) && !RobotAt(cube)",
+                "MoveTo(cube)"
+            ),
+            s(
+                "SELECTOR",
+                "Select: !ObjectAt(cube, delivery) && !InHand(cube) && RobotAt(cube)",
+                "Pick(cube)"
+            ),
+            s(
+                "SELECTOR",
+                "Select: !ObjectAt(cube, delivery) && InHand(cube) && !RobotAt(delivery)",
+                "MoveTo(delivery)"
+            ),
+            s(
+                "SELECTOR",
+                "Select: !ObjectAt(cube, delivery) && InHand(cube) && RobotAt(delivery)",
+                "Place(cube, delivery)"
+            ),
         ]
     );
 
@@ -154,18 +170,21 @@ fn full_fault_tolerant_fsm_of_the_baseline() {
     assert_eq!((graph.node_count(), graph.edge_count()), (6, 18));
     let mut labels: Vec<String> = graph.edge_indices().map(|e| graph[e].joined()).collect();
     labels.sort();
-    let mut expected: Vec<String> = [["running"; 5].as_slice(), &["success"; 4], &["failure"; 4], &["done"], &["select"; 4]]
-        .concat()
-        .into_iter()
-        .map(String::from)
-        .collect();
+    let mut expected: Vec<String> =
+        [["running"; 5].as_slice(), &["success"; 4], &["failure"; 4], &["done"], &["select"; 4]]
+            .concat()
+            .into_iter()
+            .map(String::from)
+            .collect();
     expected.sort();
     assert_eq!(labels, expected);
 
     // Every state and transition points back at the BT node it came from.
     for state in &fsm.states {
         match (&state.kind, &bt.node(state.bt_node).kind) {
-            (StateKind::Step { action, .. }, NodeKind::Action(node_action)) => assert_eq!(action, node_action),
+            (StateKind::Step { action, .. }, NodeKind::Action(node_action)) => {
+                assert_eq!(action, node_action)
+            }
             (StateKind::Selector | StateKind::Success, _) => assert_eq!(state.bt_node, Bt::ROOT),
             other => panic!("unexpected state/node pair {other:?}"),
         }
@@ -186,8 +205,11 @@ fn sequential_fsm_of_the_baseline() {
     let seq = lower_seq_fsm(&bt, &model);
     let names: Vec<&str> = seq.states.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["MoveTo(cube)", "Pick(cube)", "MoveTo(delivery)", "Place(cube, delivery)", "SUCCESS"]);
-    let edges: Vec<(&str, &str)> =
-        seq.transitions.iter().map(|t| (seq.state(t.source).name.as_str(), seq.state(t.target).name.as_str())).collect();
+    let edges: Vec<(&str, &str)> = seq
+        .transitions
+        .iter()
+        .map(|t| (seq.state(t.source).name.as_str(), seq.state(t.target).name.as_str()))
+        .collect();
     assert_eq!(
         edges,
         [
@@ -220,7 +242,8 @@ fn hfsm_of_the_baseline_wires_like_the_bt() {
     // Executing it: every valuation of the 4 conditions ticks what the BT ticks.
     let atoms = AtomTable::of_bt(&bt);
     for bits in 0..16u32 {
-        let holds = |a: &policyc_ir::model::GroundAtom| atoms.maybe_index(a).is_some_and(|i| bits >> i & 1 == 1);
+        let holds =
+            |a: &policyc_ir::model::GroundAtom| atoms.maybe_index(a).is_some_and(|i| bits >> i & 1 == 1);
         let expected = tick_memoryless(&bt, &mut |a| holds(a));
         let mut ticked = None;
         let outcome = hfsm.tick(&mut |id, c| match &c.kind {
@@ -286,11 +309,22 @@ fn random_bt(rng: &mut Rng, template: &Bt) -> Bt {
         })
         .collect();
     let mut nodes: Vec<BtNode> = Vec::new();
-    fn build(rng: &mut Rng, nodes: &mut Vec<BtNode>, parent: Option<NodeId>, depth: u32, atoms: &AtomTable, actions: &[policyc_ir::model::GroundAction]) {
+    fn build(
+        rng: &mut Rng,
+        nodes: &mut Vec<BtNode>,
+        parent: Option<NodeId>,
+        depth: u32,
+        atoms: &AtomTable,
+        actions: &[policyc_ir::model::GroundAction],
+    ) {
         let id = NodeId(nodes.len() as u32);
         let roll = rng.below(10);
         let kind = if depth < 4 && roll < 5 {
-            if roll < 2 { NodeKind::Sequence } else { NodeKind::Fallback }
+            if roll < 2 {
+                NodeKind::Sequence
+            } else {
+                NodeKind::Fallback
+            }
         } else if roll < 8 {
             NodeKind::Condition(atoms.atoms[rng.below(atoms.len() as u64) as usize].clone())
         } else {
@@ -347,5 +381,84 @@ fn many_goals_lower_linearly_in_size() {
     let graph = fsm.graph();
     assert_eq!((graph.node_count(), graph.edge_count()), (802, 3 * 800 + 800 + 2));
     // The guard arena stays linear: a small constant per BT node.
-    assert!(fsm.guards.len() < 20 * case.bt.len(), "{} formulas for {} nodes", fsm.guards.len(), case.bt.len());
+    assert!(
+        fsm.guards.len() < 20 * case.bt.len(),
+        "{} formulas for {} nodes",
+        fsm.guards.len(),
+        case.bt.len()
+    );
+}
+
+#[test]
+#[ignore = "timing probe; run with --release -- --ignored --nocapture"]
+fn lowering_timing_probe() {
+    use policyc_ir::metrics::{task_metrics_of, CompiledTargets};
+    for goals in [1_000usize, 10_000, 1_000, 10_000] {
+        let case = common::many_goals_case(goals, false);
+        let t = std::time::Instant::now();
+        let plan = nominal_plan(&case.bt, &case.model);
+        let t_plan = t.elapsed();
+        let t = std::time::Instant::now();
+        let _ = policyc_ir::lower::reach::ReachFormulas::of_bt(&case.bt);
+        let t_reach = t.elapsed();
+        let t = std::time::Instant::now();
+        let fsm = lower_fsm(&case.bt, &case.model);
+        let t_fsm = t.elapsed();
+        let t = std::time::Instant::now();
+        let _ = lower_seq_fsm(&case.bt, &case.model);
+        let _ = lower_hfsm(&case.bt, &case.model);
+        let t_other = t.elapsed();
+        let targets = CompiledTargets::new(&case.bt, &case.model);
+        let t = std::time::Instant::now();
+        let _ = task_metrics_of(&case.bt, &case.model, &targets);
+        let t_metrics = t.elapsed();
+        eprintln!("{goals}: plan {t_plan:?} ({} steps) reach {t_reach:?} fsm {t_fsm:?} ({} guards) seq+hfsm {t_other:?} metrics {t_metrics:?}", plan.steps.len(), fsm.guards.len());
+    }
+}
+
+#[test]
+#[ignore = "timing probe; run with --release -- --ignored --nocapture"]
+fn scaling_probe() {
+    for goals in [1_000usize, 2_000, 4_000, 8_000, 16_000] {
+        let case = common::many_goals_case(goals, false);
+        let t = std::time::Instant::now();
+        let _ = lower_hfsm(&case.bt, &case.model);
+        let hfsm = t.elapsed();
+        let t = std::time::Instant::now();
+        let _ = policyc_ir::lower::reach::ReachFormulas::of_bt(&case.bt);
+        let reach = t.elapsed();
+        let t = std::time::Instant::now();
+        let _ = nominal_plan(&case.bt, &case.model);
+        let plan = t.elapsed();
+        eprintln!(
+            "{goals}: hfsm {:?}/goal reach {:?}/goal plan {:?}/goal",
+            hfsm / goals as u32,
+            reach / goals as u32,
+            plan / goals as u32
+        );
+    }
+}
+
+#[test]
+#[ignore = "timing probe; run with --release -- --ignored --nocapture"]
+fn metrics_scaling_probe() {
+    use policyc_ir::ged::{ged, GedOptions, Graph};
+    for goals in [1_000usize, 4_000, 16_000] {
+        let case = common::many_goals_case(goals, false);
+        let fsm = lower_fsm(&case.bt, &case.model);
+        let seq = lower_seq_fsm(&case.bt, &case.model);
+        let t = std::time::Instant::now();
+        let g1 = Graph::of_fsm(&seq, &case.model);
+        let g2 = Graph::of_fsm(&fsm, &case.model);
+        let build = t.elapsed();
+        let t = std::time::Instant::now();
+        let r = ged(&g1, &g2, GedOptions::unlabeled());
+        let solve = t.elapsed();
+        eprintln!(
+            "{goals}: graphs {:?}/goal ged {:?}/goal {:?}",
+            build / goals as u32,
+            solve / goals as u32,
+            r.bounds
+        );
+    }
 }

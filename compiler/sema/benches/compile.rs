@@ -23,7 +23,9 @@ fn generated_task(goals: usize) -> String {
     for line in names.chunks(10) {
         let _ = writeln!(text, "entity {}: Object", line.join(", "));
     }
-    text.push_str("entity delivery: Location\n\ntask DeliverAll {\n    goal ObjectAt(o, delivery) for o: Object\n}\n");
+    text.push_str(
+        "entity delivery: Location\n\ntask DeliverAll {\n    goal ObjectAt(o, delivery) for o: Object\n}\n",
+    );
     text
 }
 

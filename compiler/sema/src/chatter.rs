@@ -14,13 +14,13 @@
 //! conflicts form a cycle and `chattering-cycle` is reported instead.
 
 use std::cmp::Reverse;
-use std::collections::{BTreeMap, BinaryHeap, HashMap};
+use std::collections::{BTreeMap, BinaryHeap};
 
 use policyc_ir::model::{ConditionId, EntityId, GoalKind, Model, PatternArg, SkillId, Task};
 use policyc_syntax::{Code, Diagnostic, Edit, Fix, Severity, SourceMap, Span};
 
-use crate::falsify::{falsifies, undo_patterns};
-use crate::plan::{ActionIdx, AtomIdx, Expansion, MAX_DEPTH};
+use crate::falsify::{falsifies, undo_keys};
+use crate::plan::{ActionIdx, AtomIdx, Expansion, FastMap, MAX_DEPTH};
 use crate::Options;
 
 /// Sequences up to this length are checked pair by pair; longer ones through an index.
@@ -76,13 +76,14 @@ pub(crate) fn check(
 ) -> Checked {
     let mut by_skill: BTreeMap<SkillId, SourceConflicts> = BTreeMap::new();
     let mut index = ConflictIndex::default();
-    for (action, act) in expansion.acts.iter().enumerate() {
-        if act.pre.len() < 2 || act.pre.iter().any(|&p| expansion.cond(p).failed) {
+    for action in 0..expansion.acts.len() as ActionIdx {
+        let pre = expansion.pre(action);
+        if pre.len() < 2 || pre.iter().any(|&p| expansion.cond(p).failed) {
             continue;
         }
-        let skill = expansion.action(action as ActionIdx).skill;
-        for (undoer, undone) in index.ground_conflicts(expansion, &act.pre) {
-            let witness = Witness { undoer: act.pre[undoer], undone: act.pre[undone] };
+        let skill = expansion.action(action).skill;
+        for (undoer, undone) in index.ground_conflicts(expansion, pre) {
+            let witness = Witness { undoer: pre[undoer], undone: pre[undone] };
             by_skill.entry(skill).or_default().entry((undoer, undone)).or_insert(witness);
         }
     }
@@ -114,7 +115,7 @@ pub(crate) fn check(
 
 /// The goal line (index among distinct goal spans, in order) of every goal.
 fn goal_lines(task: &Task) -> Vec<usize> {
-    let mut lines: HashMap<Span, usize> = HashMap::new();
+    let mut lines: FastMap<Span, usize> = FastMap::default();
     task.goals
         .iter()
         .map(|goal| {
@@ -125,13 +126,12 @@ fn goal_lines(task: &Task) -> Vec<usize> {
 }
 
 /// Finds, for a sequence of ground atoms, every pair where achieving one undoes another.
-/// Caches which items each action falsifies, since long goal lists share actions
-/// (every delivery runs `MoveTo(delivery)`).
+/// Long sequences (goal lists) are indexed by condition and by (condition, argument position,
+/// entity), as sorted vectors, so an action only looks at the items it could falsify.
 #[derive(Default)]
 struct ConflictIndex {
-    falsified_items: HashMap<ActionIdx, Vec<usize>>,
-    by_condition: HashMap<ConditionId, Vec<usize>>,
-    by_argument: HashMap<(ConditionId, usize, EntityId), Vec<usize>>,
+    by_condition: Vec<(ConditionId, usize)>,
+    by_argument: Vec<(ConditionId, usize, EntityId, usize)>,
 }
 
 impl ConflictIndex {
@@ -142,10 +142,11 @@ impl ConflictIndex {
         let mut conflicts = Vec::new();
         if items.len() <= SMALL_SEQUENCE {
             for (undoer, &undoer_atom) in items.iter().enumerate() {
-                for &action in &expansion.cond(undoer_atom).actions_below {
+                for &action in expansion.actions_below(undoer_atom) {
                     let ground = expansion.action(action);
                     for (undone, &undone_atom) in items.iter().enumerate() {
-                        if undone_atom != undoer_atom && falsifies(model, ground, expansion.atom(undone_atom)) {
+                        if undone_atom != undoer_atom && falsifies(model, ground, expansion.atom(undone_atom))
+                        {
                             conflicts.push((undoer, undone));
                         }
                     }
@@ -154,11 +155,16 @@ impl ConflictIndex {
         } else {
             self.build(expansion, items);
             'items: for (undoer, &undoer_atom) in items.iter().enumerate() {
-                for &action in &expansion.cond(undoer_atom).actions_below {
-                    let falsified = self.falsified_by(expansion, items, action);
-                    for &undone in falsified {
-                        if items[undone] != undoer_atom {
-                            conflicts.push((undoer, undone));
+                for &action in expansion.actions_below(undoer_atom) {
+                    let ground = expansion.action(action);
+                    for (condition, fixed) in undo_keys(model, ground) {
+                        for undone in self.candidates(condition, fixed) {
+                            let undone_atom = items[undone];
+                            if undone_atom != undoer_atom
+                                && falsifies(model, ground, expansion.atom(undone_atom))
+                            {
+                                conflicts.push((undoer, undone));
+                            }
                         }
                     }
                     if conflicts.len() >= MAX_GROUND_CONFLICTS {
@@ -173,41 +179,51 @@ impl ConflictIndex {
     }
 
     fn build(&mut self, expansion: &Expansion<'_>, items: &[AtomIdx]) {
-        self.falsified_items.clear();
         self.by_condition.clear();
         self.by_argument.clear();
         for (item, &atom) in items.iter().enumerate() {
             let ground = expansion.atom(atom);
-            self.by_condition.entry(ground.condition).or_default().push(item);
+            self.by_condition.push((ground.condition, item));
             for (position, &entity) in ground.args.iter().enumerate() {
-                self.by_argument.entry((ground.condition, position, entity)).or_default().push(item);
+                self.by_argument.push((ground.condition, position, entity, item));
+            }
+        }
+        self.by_condition.sort_unstable();
+        self.by_argument.sort_unstable();
+    }
+
+    /// The items an undo key may hit: a sorted range of the index.
+    fn candidates(&self, condition: ConditionId, fixed: Option<(usize, EntityId)>) -> CandidateItems<'_> {
+        match fixed {
+            Some((position, entity)) => {
+                let key = (condition, position, entity);
+                let start = self.by_argument.partition_point(|&(c, p, e, _)| (c, p, e) < key);
+                let end = self.by_argument.partition_point(|&(c, p, e, _)| (c, p, e) <= key);
+                CandidateItems::Argument(self.by_argument[start..end].iter())
+            }
+            None => {
+                let start = self.by_condition.partition_point(|&(c, _)| c < condition);
+                let end = self.by_condition.partition_point(|&(c, _)| c <= condition);
+                CandidateItems::Condition(self.by_condition[start..end].iter())
             }
         }
     }
+}
 
-    /// The items `action` falsifies (cached per sequence).
-    fn falsified_by(&mut self, expansion: &Expansion<'_>, items: &[AtomIdx], action: ActionIdx) -> &[usize] {
-        let model = expansion.model;
-        let (by_condition, by_argument) = (&self.by_condition, &self.by_argument);
-        self.falsified_items.entry(action).or_insert_with(|| {
-            let ground = expansion.action(action);
-            let mut found = Vec::new();
-            for pattern in undo_patterns(model, ground) {
-                let candidates = match pattern.maybe_fixed_arg() {
-                    Some((position, entity)) => by_argument.get(&(pattern.condition, position, entity)),
-                    None => by_condition.get(&pattern.condition),
-                };
-                for &item in candidates.map_or(&[][..], Vec::as_slice) {
-                    let atom = expansion.atom(items[item]);
-                    if pattern.may_undo(atom) && falsifies(model, ground, atom) {
-                        found.push(item);
-                    }
-                }
-            }
-            found.sort_unstable();
-            found.dedup();
-            found
-        })
+/// A range of one of the [`ConflictIndex`] vectors, iterated as item numbers.
+enum CandidateItems<'i> {
+    Condition(std::slice::Iter<'i, (ConditionId, usize)>),
+    Argument(std::slice::Iter<'i, (ConditionId, usize, EntityId, usize)>),
+}
+
+impl Iterator for CandidateItems<'_> {
+    type Item = usize;
+
+    fn next(&mut self) -> Option<usize> {
+        match self {
+            CandidateItems::Condition(range) => range.next().map(|&(_, item)| item),
+            CandidateItems::Argument(range) => range.next().map(|&(_, _, _, item)| item),
+        }
     }
 }
 
@@ -227,8 +243,11 @@ fn report(
     let positions = positions(expansion.model, source, sources);
     match stable_topological_order(positions.len(), conflicts) {
         Some(order) => {
-            for (&(undoer, undone), &witness) in conflicts.iter().filter(|((undoer, undone), _)| undoer > undone) {
-                let diagnostic = order_diagnostic(expansion, source, &positions, (undoer, undone), witness, &order);
+            for (&(undoer, undone), &witness) in
+                conflicts.iter().filter(|((undoer, undone), _)| undoer > undone)
+            {
+                let diagnostic =
+                    order_diagnostic(expansion, source, &positions, (undoer, undone), witness, &order);
                 diagnostics.push(diagnostic.with_severity(severity));
             }
         }
@@ -306,7 +325,9 @@ fn cycle_diagnostic(
         format!("no order of {what} avoids chattering: achieving {} undo each other", names.join(", ")),
         positions[first_undoer].atom_span,
     )
-    .with_help("no reordering helps: change the skills' `del` effects or split the sequence into separate tasks");
+    .with_help(
+        "no reordering helps: change the skills' `del` effects or split the sequence into separate tasks",
+    );
     for (index, edge) in cycle.iter().enumerate() {
         let Some(&witness) = conflicts.get(edge) else {
             continue;
@@ -326,7 +347,8 @@ fn cycle_diagnostic(
 
 /// Each position's atom (or goal line) with the text a fix moves, from the source when given.
 fn positions(model: &Model, source: SequenceSource<'_>, sources: Option<&SourceMap>) -> Vec<Position> {
-    let slice = |span: Span| sources.map(|s| s.slice(span)).filter(|text| !text.is_empty()).map(str::to_string);
+    let slice =
+        |span: Span| sources.map(|s| s.slice(span)).filter(|text| !text.is_empty()).map(str::to_string);
     match source {
         SequenceSource::Pre(skill_id) => {
             let skill = model.skill(skill_id);
@@ -381,7 +403,10 @@ fn reorder_edits(positions: &[Position], order: &[usize]) -> Vec<Edit> {
         .iter()
         .enumerate()
         .filter(|(slot, moved)| *slot != **moved)
-        .map(|(slot, &moved)| Edit { span: positions[slot].edit_span, replacement: positions[moved].text.clone() })
+        .map(|(slot, &moved)| Edit {
+            span: positions[slot].edit_span,
+            replacement: positions[moved].text.clone(),
+        })
         .collect()
 }
 
@@ -397,7 +422,8 @@ fn stable_topological_order(count: usize, conflicts: &SourceConflicts) -> Option
             successors[undoer].push(undone);
         }
     }
-    let mut ready: BinaryHeap<Reverse<usize>> = (0..count).filter(|&p| in_degree[p] == 0).map(Reverse).collect();
+    let mut ready: BinaryHeap<Reverse<usize>> =
+        (0..count).filter(|&p| in_degree[p] == 0).map(Reverse).collect();
     let mut order = Vec::with_capacity(count);
     while let Some(Reverse(position)) = ready.pop() {
         order.push(position);
@@ -436,7 +462,8 @@ fn find_cycle(count: usize, conflicts: &SourceConflicts) -> Vec<(usize, usize)> 
         let Some(&current) = walk.last() else {
             break;
         };
-        let Some(&(predecessor, _)) = conflicts.keys().find(|&&(u, d)| d == current && u < count && alive[u]) else {
+        let Some(&(predecessor, _)) = conflicts.keys().find(|&&(u, d)| d == current && u < count && alive[u])
+        else {
             break;
         };
         if let Some(repeat) = walk.iter().position(|&p| p == predecessor) {
@@ -472,17 +499,17 @@ fn chain_text(expansion: &Expansion<'_>, witness: Witness) -> (String, String) {
     let mut culprit = None;
     // Each step goes one condition deeper, so the walk is bounded by the expansion depth.
     for _ in 0..=MAX_DEPTH {
-        let cond = expansion.cond(condition);
-        if let Some(&action) = cond.achievers.iter().find(|&&a| undoes(a)) {
+        let achievers = expansion.achievers(condition);
+        if let Some(&action) = achievers.iter().find(|&&a| undoes(a)) {
             parts.push(model.action_name(expansion.action(action)));
             culprit = Some(action);
             break;
         }
-        let next = cond.achievers.iter().find_map(|&action| {
-            expansion.acts[action as usize]
-                .pre
+        let next = achievers.iter().find_map(|&action| {
+            expansion
+                .pre(action)
                 .iter()
-                .find(|&&pre| expansion.cond(pre).actions_below.iter().any(|&a| undoes(a)))
+                .find(|&&pre| expansion.actions_below(pre).iter().any(|&a| undoes(a)))
                 .map(|&pre| (action, pre))
         });
         let Some((action, pre)) = next else {

@@ -4,7 +4,7 @@
 //! Every check that reasons about effects (the chattering-order check, the property tests,
 //! later the symbolic world) uses these functions, so "undoes" means one thing everywhere.
 //! They are on the hot path of planning large trees, so none of them allocates except
-//! [`post_atoms`] and [`undo_patterns`], which callers use once per ground action.
+//! [`post_atoms`].
 //!
 //! Semantics (STRIPS-like, `post` wins over `del`): a ground action falsifies a ground atom
 //! when it does not make the atom true and either
@@ -38,82 +38,48 @@ pub fn falsifies(model: &Model, action: &GroundAction, atom: &GroundAtom) -> boo
     let deleted = skill.del.iter().any(|del| pattern_matches(del, &action.args, atom));
     let displaced = !deleted
         && model.condition(atom.condition).exclusive
-        && skill.post.iter().any(|post| {
-            post.condition == atom.condition && !pattern_matches(post, &action.args, atom)
-        });
+        && skill
+            .post
+            .iter()
+            .any(|post| post.condition == atom.condition && !pattern_matches(post, &action.args, atom));
     (deleted || displaced) && !makes_true(model, action, atom)
 }
 
 /// The ground atoms the action makes true, in the order of its `post` clause.
 /// A `post` atom that cannot be grounded (a `_`, rejected by the front end) is skipped.
 pub fn post_atoms(model: &Model, action: &GroundAction) -> Vec<GroundAtom> {
-    model.skill(action.skill).post.iter().filter_map(|post| model.maybe_instantiate(post, &action.args)).collect()
+    model
+        .skill(action.skill)
+        .post
+        .iter()
+        .filter_map(|post| model.maybe_instantiate(post, &action.args))
+        .collect()
 }
 
-/// How an [`UndoPattern`] selects the atoms it undoes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum UndoKind {
-    /// A `del` atom: undoes the atoms whose arguments match (`None` is `_`).
-    Deleted,
-    /// A `post` atom of an `exclusive` condition: undoes the *other* instances of it.
-    Displaced,
-}
-
-/// One way a ground action can falsify atoms of one condition, for indexed look-ups:
-/// a check scans only the atoms of `condition` (narrowed by the first fixed argument)
-/// instead of every atom it knows.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct UndoPattern {
-    pub condition: ConditionId,
-    /// Ground arguments; `None` only for a `_` of a `del` pattern.
-    pub args: Vec<Option<EntityId>>,
-    pub kind: UndoKind,
-}
-
-impl UndoPattern {
-    /// A candidate test only: [`falsifies`] is the final word (it also applies "post wins").
-    pub fn may_undo(&self, atom: &GroundAtom) -> bool {
-        if atom.condition != self.condition || atom.args.len() != self.args.len() {
-            return false;
-        }
-        let same = self.args.iter().zip(&atom.args).all(|(arg, entity)| arg.is_none_or(|a| a == *entity));
-        match self.kind {
-            UndoKind::Deleted => same,
-            UndoKind::Displaced => !same,
-        }
-    }
-
-    /// The first argument position with a fixed entity, for narrowing an index look-up.
-    /// Only meaningful for [`UndoKind::Deleted`]: a displaced atom differs somewhere, not here.
-    pub fn maybe_fixed_arg(&self) -> Option<(usize, EntityId)> {
-        match self.kind {
-            UndoKind::Deleted => self.args.iter().enumerate().find_map(|(i, a)| a.map(|e| (i, e))),
-            UndoKind::Displaced => None,
-        }
-    }
-}
-
-/// Every way the action can falsify atoms: its `del` patterns and its exclusive `post` atoms.
-pub fn undo_patterns(model: &Model, action: &GroundAction) -> Vec<UndoPattern> {
+/// Where to look for the atoms an action may falsify, without allocating: one
+/// `(condition, first fixed argument)` per `del` pattern (the argument narrows an index
+/// look-up; `None` when every argument is `_`), and `(condition, None)` per `post` atom of an
+/// `exclusive` condition (it displaces the condition's other instances). These are
+/// candidates only: [`falsifies`] is the final word (it also applies "post wins").
+pub fn undo_keys<'a>(
+    model: &'a Model,
+    action: &'a GroundAction,
+) -> impl Iterator<Item = (ConditionId, Option<(usize, EntityId)>)> + 'a {
     let skill = model.skill(action.skill);
-    let ground = |pattern: &AtomPattern| -> Vec<Option<EntityId>> {
-        pattern
-            .args
-            .iter()
-            .map(|arg| match *arg {
-                PatternArg::Param(i) => action.args.get(i).copied(),
-                PatternArg::Entity(e) => Some(e),
-                PatternArg::Wildcard => None,
-            })
-            .collect()
-    };
-    let deleted = skill.del.iter().map(|del| UndoPattern { condition: del.condition, args: ground(del), kind: UndoKind::Deleted });
+    let deleted = skill.del.iter().map(move |del| {
+        let fixed = del.args.iter().enumerate().find_map(|(position, arg)| match *arg {
+            PatternArg::Param(i) => action.args.get(i).map(|&e| (position, e)),
+            PatternArg::Entity(e) => Some((position, e)),
+            PatternArg::Wildcard => None,
+        });
+        (del.condition, fixed)
+    });
     let displaced = skill
         .post
         .iter()
-        .filter(|post| model.condition(post.condition).exclusive)
-        .map(|post| UndoPattern { condition: post.condition, args: ground(post), kind: UndoKind::Displaced });
-    deleted.chain(displaced).collect()
+        .filter(move |post| model.condition(post.condition).exclusive)
+        .map(|post| (post.condition, None));
+    deleted.chain(displaced)
 }
 
 #[cfg(test)]
@@ -208,15 +174,16 @@ mod tests {
     }
 
     #[test]
-    fn undo_patterns_are_candidates_for_falsifies() {
+    fn undo_keys_name_the_conditions_to_look_at() {
         let model = domain();
         let move_to_cube = GroundAction { skill: SkillId(0), args: vec![CUBE] };
-        let patterns = undo_patterns(&model, &move_to_cube);
-        assert_eq!(patterns.len(), 2);
-        assert_eq!(patterns[0].kind, UndoKind::Deleted);
-        assert_eq!(patterns[1], UndoPattern { condition: ConditionId(0), args: vec![Some(CUBE)], kind: UndoKind::Displaced });
-        assert!(patterns[1].may_undo(&ground(0, &[DELIVERY])));
-        assert!(!patterns[1].may_undo(&ground(0, &[CUBE])));
+        let keys: Vec<_> = undo_keys(&model, &move_to_cube).collect();
+        // del Docked (no argument), then the exclusive post RobotAt.
+        assert_eq!(keys, vec![(ConditionId(3), None), (ConditionId(0), None)]);
+        let pick_cube = GroundAction { skill: SkillId(1), args: vec![CUBE] };
+        let keys: Vec<_> = undo_keys(&model, &pick_cube).collect();
+        // del ObjectAt(o, _): narrowed by its first argument, the cube.
+        assert_eq!(keys, vec![(ConditionId(2), Some((0, CUBE)))]);
         assert_eq!(post_atoms(&model, &move_to_cube), vec![ground(0, &[CUBE])]);
     }
 }

@@ -15,15 +15,20 @@
 //! size is computed from the memo before anything is emitted and checked against
 //! [`MAX_NODES`].
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
 use policyc_ir::{
     bt::{Bt, BtGoal, BtNode, NodeId, NodeKind},
-    model::{EntityId, GroundAction, GroundAtom, Model, PatternArg, SkillId, Task},
+    model::{ConditionId, EntityId, GroundAction, GroundAtom, Model, PatternArg, SkillId, Task},
 };
 use policyc_syntax::{Code, Diagnostic, SourceMap, Span};
 
 use crate::Options;
+
+mod intern;
+
+pub(crate) use intern::FastMap;
+use intern::InternKey;
 
 /// The largest tree the planner emits. The 10k-goal benchmark (140k nodes) is well below it;
 /// an exponential expansion (two achievers per level, each needing the next level) stops here.
@@ -47,8 +52,15 @@ pub fn plan(model: &Model, task: &Task, options: Options) -> Planned {
 
 /// Plan `task`. `sources`, when given, supplies the text of atoms and goal lines that
 /// chattering fixes move around; without it the text is rendered from the model.
-pub fn plan_with_sources(model: &Model, task: &Task, options: Options, sources: Option<&SourceMap>) -> Planned {
+pub fn plan_with_sources(
+    model: &Model,
+    task: &Task,
+    options: Options,
+    sources: Option<&SourceMap>,
+) -> Planned {
     let mut expansion = Expansion::new(model);
+    // A goal typically needs a handful of conditions and actions; reserving avoids rehashing.
+    expansion.reserve(task.goals.len() * 4);
     let mut diagnostics = Vec::new();
     let goal_atoms: Vec<AtomIdx> = task.goals.iter().map(|goal| expansion.intern_atom(&goal.atom)).collect();
     for (goal, &atom) in task.goals.iter().zip(&goal_atoms) {
@@ -66,7 +78,10 @@ pub fn plan_with_sources(model: &Model, task: &Task, options: Options, sources: 
     }
     let size = expansion.tree_size(task, &goal_atoms);
     if size > MAX_NODES {
-        let message = format!("the behavior tree of `{}` would have {size} nodes, more than the limit of {MAX_NODES}", task.name);
+        let message = format!(
+            "the behavior tree of `{}` would have {size} nodes, more than the limit of {MAX_NODES}",
+            task.name
+        );
         diagnostics.push(
             Diagnostic::new(Code::ExpansionLimit, message, task.span)
                 .with_help("split the task, or give conditions fewer alternative achievers"),
@@ -89,14 +104,30 @@ pub(crate) enum Visit {
     Done,
 }
 
+/// A range of one of the [`Expansion`]'s arenas. The expansion keeps its lists in a few flat
+/// vectors instead of one small vector per condition: allocation dominated large tasks.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Slice {
+    start: u32,
+    len: u32,
+}
+
+impl Slice {
+    fn range(self) -> std::ops::Range<usize> {
+        self.start as usize..(self.start + self.len) as usize
+    }
+}
+
 /// What the expansion knows about one ground condition.
 #[derive(Debug)]
 pub(crate) struct CondNode {
     pub visit: Visit,
-    /// Achievers in Fallback order (cost, then declaration order). Empty: a plain condition.
-    pub achievers: Vec<ActionIdx>,
-    /// Every distinct action anywhere in this condition's expansion subtree, sorted.
-    pub actions_below: Vec<ActionIdx>,
+    /// Achievers in Fallback order (cost, then declaration order), in the achiever arena;
+    /// empty: a plain condition. Read with [`Expansion::achievers`].
+    achievers: Slice,
+    /// Every distinct action anywhere in this condition's expansion subtree, sorted, in the
+    /// below arena. Read with [`Expansion::actions_below`].
+    actions_below: Slice,
     /// Number of BT nodes `expand(c)` emits (saturating).
     pub size: u64,
     /// Its subtree hit an error (cycle, depth limit, a goal with no achiever below it).
@@ -106,8 +137,8 @@ pub(crate) struct CondNode {
 /// What the expansion knows about one ground action.
 #[derive(Debug)]
 pub(crate) struct ActNode {
-    /// Ground pre-conditions in the author's order.
-    pub pre: Vec<AtomIdx>,
+    /// Ground pre-conditions in the author's order, in the pre arena. Read with [`Expansion::pre`].
+    pre: Slice,
 }
 
 /// Achievers of one condition symbol: `(skill, index of the post atom)`, in Fallback order.
@@ -118,11 +149,17 @@ type AchieverCandidates = Vec<(SkillId, usize)>;
 pub(crate) struct Expansion<'m> {
     pub model: &'m Model,
     pub atoms: Vec<GroundAtom>,
-    atom_index: HashMap<GroundAtom, AtomIdx>,
+    atom_index: FastMap<InternKey, AtomIdx>,
     pub actions: Vec<GroundAction>,
-    action_index: HashMap<GroundAction, ActionIdx>,
+    action_index: FastMap<InternKey, ActionIdx>,
     pub conds: Vec<CondNode>,
     pub acts: Vec<ActNode>,
+    achiever_arena: Vec<ActionIdx>,
+    below_arena: Vec<ActionIdx>,
+    pre_arena: Vec<AtomIdx>,
+    /// Reused buffers of [`Expansion::find_achievers`].
+    scratch_bindings: Vec<Option<EntityId>>,
+    scratch_args: Vec<EntityId>,
     /// By condition id: the skills whose `post` can achieve it, sorted by cost then declaration.
     candidates: Vec<AchieverCandidates>,
     problems: Problems,
@@ -168,14 +205,46 @@ impl<'m> Expansion<'m> {
         Expansion {
             model,
             atoms: Vec::new(),
-            atom_index: HashMap::new(),
+            atom_index: FastMap::default(),
             actions: Vec::new(),
-            action_index: HashMap::new(),
+            action_index: FastMap::default(),
             conds: Vec::new(),
             acts: Vec::new(),
+            achiever_arena: Vec::new(),
+            below_arena: Vec::new(),
+            pre_arena: Vec::new(),
+            scratch_bindings: Vec::new(),
+            scratch_args: Vec::new(),
             candidates,
             problems: Problems::default(),
         }
+    }
+
+    pub fn reserve(&mut self, additional: usize) {
+        self.atoms.reserve(additional);
+        self.atom_index.reserve(additional);
+        self.conds.reserve(additional);
+        self.actions.reserve(additional);
+        self.action_index.reserve(additional);
+        self.acts.reserve(additional);
+        self.achiever_arena.reserve(additional);
+        self.below_arena.reserve(additional * 2);
+        self.pre_arena.reserve(additional);
+    }
+
+    /// The achievers of a condition, in Fallback order.
+    pub fn achievers(&self, atom: AtomIdx) -> &[ActionIdx] {
+        &self.achiever_arena[self.conds[atom as usize].achievers.range()]
+    }
+
+    /// Every distinct action in a condition's expansion subtree, sorted.
+    pub fn actions_below(&self, atom: AtomIdx) -> &[ActionIdx] {
+        &self.below_arena[self.conds[atom as usize].actions_below.range()]
+    }
+
+    /// The ground pre-conditions of an action, in the author's order.
+    pub fn pre(&self, action: ActionIdx) -> &[AtomIdx] {
+        &self.pre_arena[self.acts[action as usize].pre.range()]
     }
 
     pub fn cond(&self, atom: AtomIdx) -> &CondNode {
@@ -191,57 +260,89 @@ impl<'m> Expansion<'m> {
     }
 
     pub fn intern_atom(&mut self, atom: &GroundAtom) -> AtomIdx {
-        if let Some(&index) = self.atom_index.get(atom) {
+        let key = InternKey::new(atom.condition.0, &atom.args);
+        if let Some(&index) = self.atom_index.get(&key) {
             return index;
         }
+        self.insert_atom(key, atom.clone())
+    }
+
+    /// Intern `condition(args)`, allocating only when it is new.
+    fn intern_atom_args(&mut self, condition: ConditionId, args: &[EntityId]) -> AtomIdx {
+        let key = InternKey::new(condition.0, args);
+        if let Some(&index) = self.atom_index.get(&key) {
+            return index;
+        }
+        self.insert_atom(key, GroundAtom { condition, args: args.to_vec() })
+    }
+
+    fn insert_atom(&mut self, key: InternKey, atom: GroundAtom) -> AtomIdx {
         let index = self.atoms.len() as AtomIdx;
-        self.atoms.push(atom.clone());
-        self.atom_index.insert(atom.clone(), index);
+        self.atoms.push(atom);
+        self.atom_index.insert(key, index);
         self.conds.push(CondNode {
             visit: Visit::Unvisited,
-            achievers: Vec::new(),
-            actions_below: Vec::new(),
+            achievers: Slice::default(),
+            actions_below: Slice::default(),
             size: 1,
             failed: false,
         });
         index
     }
 
-    fn intern_action(&mut self, action: GroundAction) -> ActionIdx {
-        if let Some(&index) = self.action_index.get(&action) {
+    /// Intern `skill(args)` and ground its pre-conditions, allocating only when it is new.
+    fn intern_action_args(&mut self, skill_id: SkillId, args: &[EntityId]) -> ActionIdx {
+        let key = InternKey::new(skill_id.0, args);
+        if let Some(&index) = self.action_index.get(&key) {
             return index;
         }
         let index = self.actions.len() as ActionIdx;
-        let skill = self.model.skill(action.skill);
+        let model = self.model;
+        let skill = model.skill(skill_id);
+        let mut pre_args: Vec<EntityId> = Vec::new();
         let mut pre = Vec::with_capacity(skill.pre.len());
         for pattern in &skill.pre {
-            // A `_` in a pre-condition was already rejected by the front end; skip it rather than panic.
-            if let Some(atom) = self.model.maybe_instantiate(pattern, &action.args) {
-                pre.push(self.intern_atom(&atom));
+            pre_args.clear();
+            let grounded = pattern.args.iter().all(|arg| {
+                let entity = match *arg {
+                    PatternArg::Param(i) => args.get(i).copied(),
+                    PatternArg::Entity(e) => Some(e),
+                    // A `_` in a pre-condition was already rejected by the front end.
+                    PatternArg::Wildcard => None,
+                };
+                entity.map(|e| pre_args.push(e)).is_some()
+            });
+            if grounded {
+                pre.push(self.intern_atom_args(pattern.condition, &pre_args));
             }
         }
-        self.actions.push(action.clone());
-        self.action_index.insert(action, index);
-        self.acts.push(ActNode { pre });
+        let start = self.pre_arena.len() as u32;
+        self.pre_arena.extend_from_slice(&pre);
+        self.actions.push(GroundAction { skill: skill_id, args: args.to_vec() });
+        self.action_index.insert(key, index);
+        self.acts.push(ActNode { pre: Slice { start, len: pre.len() as u32 } });
         index
     }
 
-    /// The skills that achieve `atom`, grounded by unifying their `post` atoms with it.
-    fn find_achievers(&mut self, atom: AtomIdx) -> Vec<ActionIdx> {
+    /// Find the skills that achieve `atom` (grounded by unifying their `post` atoms with it)
+    /// and append them to the achiever arena.
+    fn find_achievers(&mut self, atom: AtomIdx) -> Slice {
         let model = self.model;
-        let ground = self.atoms[atom as usize].clone();
-        let Some(candidates) = self.candidates.get(ground.condition.index()) else {
-            return Vec::new();
-        };
-        let mut found: Vec<GroundAction> = Vec::new();
-        let mut unbound: Vec<(SkillId, usize)> = Vec::new();
-        for &(skill_id, post_index) in candidates {
+        let start = self.achiever_arena.len();
+        let condition = self.atoms[atom as usize].condition;
+        let candidate_count = self.candidates.get(condition.index()).map_or(0, Vec::len);
+        let mut bindings = std::mem::take(&mut self.scratch_bindings);
+        let mut args = std::mem::take(&mut self.scratch_args);
+        for candidate in 0..candidate_count {
+            let (skill_id, post_index) = self.candidates[condition.index()][candidate];
             let skill = model.skill(skill_id);
             let post = &skill.post[post_index];
+            let ground = &self.atoms[atom as usize];
             if post.args.len() != ground.args.len() {
                 continue;
             }
-            let mut bindings: Vec<Option<EntityId>> = vec![None; skill.params.len()];
+            bindings.clear();
+            bindings.resize(skill.params.len(), None);
             let unifies = post.args.iter().zip(&ground.args).all(|(arg, &entity)| match *arg {
                 PatternArg::Param(i) => match bindings.get(i) {
                     Some(Some(bound)) => *bound == entity,
@@ -258,24 +359,21 @@ impl<'m> Expansion<'m> {
             if !unifies {
                 continue;
             }
-            match bindings.iter().copied().collect::<Option<Vec<EntityId>>>() {
-                Some(args) => {
-                    let action = GroundAction { skill: skill_id, args };
-                    if !found.contains(&action) {
-                        found.push(action);
-                    }
-                }
-                None => {
-                    if let Some(param) = bindings.iter().position(Option::is_none) {
-                        unbound.push((skill_id, param));
-                    }
-                }
+            if let Some(param) = bindings.iter().position(Option::is_none) {
+                self.problems.unbound.entry((skill_id, param)).or_insert(atom);
+                continue;
+            }
+            args.clear();
+            args.extend(bindings.iter().flatten());
+            let action = self.intern_action_args(skill_id, &args);
+            // Two `post` atoms of one skill may both unify: one achiever is enough.
+            if !self.achiever_arena[start..].contains(&action) {
+                self.achiever_arena.push(action);
             }
         }
-        for key in unbound {
-            self.problems.unbound.entry(key).or_insert(atom);
-        }
-        found.into_iter().map(|action| self.intern_action(action)).collect()
+        self.scratch_bindings = bindings;
+        self.scratch_args = args;
+        Slice { start: start as u32, len: (self.achiever_arena.len() - start) as u32 }
     }
 
     /// Mark `atom` in progress and find its achievers.
@@ -289,29 +387,42 @@ impl<'m> Expansion<'m> {
     fn finish(&mut self, atom: AtomIdx) {
         let cond = &self.conds[atom as usize];
         let mut failed = cond.failed;
-        let mut size: u64 = if cond.achievers.is_empty() { 1 } else { 2 };
-        let mut below: Vec<ActionIdx> = Vec::new();
-        for &action in &cond.achievers {
-            below.push(action);
-            let pre = &self.acts[action as usize].pre;
-            if pre.is_empty() {
+        let achievers = cond.achievers;
+        let mut size: u64 = if achievers.len == 0 { 1 } else { 2 };
+        // The union of the achievers and their pre-conditions' actions, built at the end of
+        // the below arena, then sorted and deduplicated in place.
+        let start = self.below_arena.len();
+        for slot in achievers.range() {
+            let action = self.achiever_arena[slot];
+            self.below_arena.push(action);
+            let pre = self.acts[action as usize].pre;
+            if pre.len == 0 {
                 size = size.saturating_add(1);
                 continue;
             }
             size = size.saturating_add(2);
-            for &p in pre {
-                let child = &self.conds[p as usize];
+            for pre_slot in pre.range() {
+                let child = &self.conds[self.pre_arena[pre_slot] as usize];
                 // A child still in progress is an ancestor: the cycle was reported when found.
                 failed |= child.failed || child.visit != Visit::Done;
                 size = size.saturating_add(child.size);
-                below.extend_from_slice(&child.actions_below);
+                let below = child.actions_below.range();
+                self.below_arena.extend_from_within(below);
             }
         }
-        below.sort_unstable();
-        below.dedup();
+        let tail = &mut self.below_arena[start..];
+        tail.sort_unstable();
+        let mut unique = 0;
+        for read in 0..tail.len() {
+            if unique == 0 || tail[read] != tail[unique - 1] {
+                tail[unique] = tail[read];
+                unique += 1;
+            }
+        }
+        self.below_arena.truncate(start + unique);
         let cond = &mut self.conds[atom as usize];
         cond.size = size;
-        cond.actions_below = below;
+        cond.actions_below = Slice { start: start as u32, len: unique as u32 };
         cond.failed = failed;
         cond.visit = Visit::Done;
     }
@@ -328,12 +439,12 @@ impl<'m> Expansion<'m> {
         let mut stack = vec![Frame { cond: root, achiever: 0, pre: 0 }];
         while let Some(frame) = stack.last_mut() {
             let cond = frame.cond;
-            let Some(&action) = self.conds[cond as usize].achievers.get(frame.achiever) else {
+            let Some(&action) = self.achievers(cond).get(frame.achiever) else {
                 self.finish(cond);
                 stack.pop();
                 continue;
             };
-            let Some(&pre) = self.acts[action as usize].pre.get(frame.pre) else {
+            let Some(&pre) = self.pre(action).get(frame.pre) else {
                 frame.achiever += 1;
                 frame.pre = 0;
                 continue;
@@ -358,7 +469,7 @@ impl<'m> Expansion<'m> {
             // A condition on the stack has achievers (it pushed a child), so this is a leaf;
             // one left unvisited at the depth limit has not looked for achievers yet.
             let pre_cond = &self.conds[pre as usize];
-            if pre_cond.achievers.is_empty() && pre_cond.visit != Visit::Unvisited {
+            if pre_cond.achievers.len == 0 && pre_cond.visit != Visit::Unvisited {
                 let skill = self.actions[action as usize].skill;
                 self.problems.unachieved.entry((skill, pre_index)).or_insert(pre);
             }
@@ -367,7 +478,7 @@ impl<'m> Expansion<'m> {
 
     /// A goal nobody achieves is an error (a pre-condition nobody achieves only a warning).
     fn note_goal_achievers(&mut self, atom: AtomIdx, span: Span) {
-        if self.conds[atom as usize].achievers.is_empty() {
+        if self.conds[atom as usize].achievers.len == 0 {
             self.conds[atom as usize].failed = true;
             self.problems.no_achiever.entry(span).or_insert(atom);
         }
@@ -385,7 +496,7 @@ impl<'m> Expansion<'m> {
         let mut labels = Vec::new();
         for (position, frame) in chain.iter().enumerate() {
             let condition = frame.cond;
-            let Some(&action) = self.conds[condition as usize].achievers.get(frame.achiever) else {
+            let Some(&action) = self.achievers(condition).get(frame.achiever) else {
                 return;
             };
             let needed = chain.get(position + 1).map_or(pre, |next| next.cond);
@@ -406,7 +517,7 @@ impl<'m> Expansion<'m> {
         let Some(last) = chain.last() else {
             return;
         };
-        let Some(&closing_action) = self.conds[last.cond as usize].achievers.get(last.achiever) else {
+        let Some(&closing_action) = self.achievers(last.cond).get(last.achiever) else {
             return;
         };
         let closing_skill = model.skill(self.actions[closing_action as usize].skill);
@@ -492,7 +603,10 @@ impl<'m> Expansion<'m> {
             diagnostics.push(
                 Diagnostic::new(
                     Code::UnboundParameter,
-                    format!("`{}` can achieve `{name}`, but that leaves its parameter `{}` unbound", skill.name, param_def.name),
+                    format!(
+                        "`{}` can achieve `{name}`, but that leaves its parameter `{}` unbound",
+                        skill.name, param_def.name
+                    ),
                     param_def.span,
                 )
                 .with_help(format!("use `{}` in the `post` atom that achieves `{name}`", param_def.name)),
@@ -530,7 +644,11 @@ impl<'m> Expansion<'m> {
                 subtree: Bt::ROOT,
                 span: task.goals[0].span,
             });
-            emitter.work.push(Work::Condition { atom: goals[0], span: task.goals[0].atom_span, parent: None });
+            emitter.work.push(Work::Condition {
+                atom: goals[0],
+                span: task.goals[0].atom_span,
+                parent: None,
+            });
             emitter.run();
         } else {
             let root = emitter.push(NodeKind::Sequence, task.span, None);
@@ -578,29 +696,29 @@ impl Emitter<'_, '_> {
         while let Some(work) = self.work.pop() {
             match work {
                 Work::Condition { atom, span, parent } => {
-                    let cond = expansion.cond(atom);
+                    let achievers = expansion.achievers(atom);
                     let condition = NodeKind::Condition(expansion.atom(atom).clone());
-                    if cond.achievers.is_empty() {
+                    if achievers.is_empty() {
                         self.push(condition, span, parent);
                         continue;
                     }
                     let fallback = self.push(NodeKind::Fallback, span, parent);
+                    self.nodes[fallback.index()].children.reserve_exact(achievers.len() + 1);
                     self.push(condition, span, Some(fallback));
-                    self.nodes[fallback.index()].children.reserve(cond.achievers.len());
-                    for &action in cond.achievers.iter().rev() {
+                    for &action in achievers.iter().rev() {
                         self.work.push(Work::Body { action, parent: fallback });
                     }
                 }
                 Work::Body { action, parent } => {
                     let ground = expansion.action(action);
                     let skill = model.skill(ground.skill);
-                    let pre = &expansion.acts[action as usize].pre;
+                    let pre = expansion.pre(action);
                     if pre.is_empty() {
                         self.push(NodeKind::Action(ground.clone()), skill.span, Some(parent));
                         continue;
                     }
                     let sequence = self.push(NodeKind::Sequence, skill.span, Some(parent));
-                    self.nodes[sequence.index()].children.reserve(pre.len() + 1);
+                    self.nodes[sequence.index()].children.reserve_exact(pre.len() + 1);
                     self.work.push(Work::Action { action, parent: sequence });
                     for (index, &atom) in pre.iter().enumerate().rev() {
                         let span = skill.pre.get(index).map_or(skill.span, |p| p.span);

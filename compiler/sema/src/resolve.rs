@@ -114,6 +114,7 @@ pub fn resolve(
         entity_used: Vec::new(),
         conditions: NameTable::default(),
         condition_info: Vec::new(),
+        condition_param_types: Vec::new(),
         skills: NameTable::default(),
         skill_plans: Vec::new(),
         skills_in_model: 0,
@@ -148,8 +149,10 @@ struct EntityEntry {
 /// are still checked for arity and for the types that are known.
 struct ConditionInfo<'a> {
     decl: &'a ast::ConditionDecl,
-    /// `None` for a parameter whose type is unknown (any argument is accepted there).
-    param_types: Vec<Option<TypeId>>,
+    /// Number of parameters, kept here so checking an atom does not reach into the tree.
+    arity: usize,
+    /// Where this condition's parameter types start in `Resolver::condition_param_types`.
+    params_start: usize,
     /// `None` when the condition could not enter the model.
     id: Option<ConditionId>,
     used: bool,
@@ -194,6 +197,9 @@ struct Resolver<'a> {
     /// Name → index in `condition_info`.
     conditions: NameTable<'a, usize>,
     condition_info: Vec<ConditionInfo<'a>>,
+    /// Parameter types of all conditions, back to back (`None` for an unknown type, where
+    /// any argument is accepted).
+    condition_param_types: Vec<Option<TypeId>>,
     /// Name → span of the first definition; skills are referred to by nothing in the language.
     skills: NameTable<'a, Span>,
     skill_plans: Vec<SkillPlan<'a>>,

@@ -89,7 +89,10 @@ fn baseline_fetch_has_the_papers_fourteen_nodes_in_order() {
     assert_eq!(children[5], vec![6, 9]);
     assert_eq!(children[6], vec![7, 8]);
     assert_eq!(children[10], vec![11, 12]);
-    assert_eq!((count(&bt, "Fallback"), count(&bt, "Sequence"), count(&bt, "Condition"), count(&bt, "Action")), (4, 2, 4, 4));
+    assert_eq!(
+        (count(&bt, "Fallback"), count(&bt, "Sequence"), count(&bt, "Condition"), count(&bt, "Action")),
+        (4, 2, 4, 4)
+    );
     assert_eq!(bt.edge_count(), 13);
     assert_eq!(bt.goals.len(), 1);
     assert_eq!(bt.goals[0].subtree, Bt::ROOT);
@@ -131,7 +134,11 @@ fn several_goals_are_a_sequence_in_priority_order() {
     let mut b = fetch();
     b.task(
         "Fetch",
-        &[GoalSpec::Always("BatteryOk"), GoalSpec::Achieve("ObjectAt(cube, delivery)"), GoalSpec::Achieve("Docked")],
+        &[
+            GoalSpec::Always("BatteryOk"),
+            GoalSpec::Achieve("ObjectAt(cube, delivery)"),
+            GoalSpec::Achieve("Docked"),
+        ],
     );
     let model = b.build();
     let planned = plan_first(&model);
@@ -181,7 +188,12 @@ fn a_cheaper_alternative_comes_first_and_ties_keep_declaration_order() {
     let labels: Vec<String> = bt.node(Bt::ROOT).children.iter().map(|&c| bt.node_label(&model, c)).collect();
     assert_eq!(
         labels,
-        ["Condition RobotAt(delivery)", "Action Teleport(delivery)", "Action MoveTo(delivery)", "Action Crawl(delivery)"]
+        [
+            "Condition RobotAt(delivery)",
+            "Action Teleport(delivery)",
+            "Action MoveTo(delivery)",
+            "Action Crawl(delivery)"
+        ]
     );
 }
 
@@ -319,7 +331,10 @@ fn for_goals_expand_in_entity_order_and_share_memoised_subtrees() {
     let bt = planned.bt.unwrap();
     assert_eq!(bt.len(), 1 + 3 * 14);
     let goals: Vec<String> = bt.goals.iter().map(|g| model.atom_name(&g.atom)).collect();
-    assert_eq!(goals, ["ObjectAt(cube1, delivery)", "ObjectAt(cube2, delivery)", "ObjectAt(cube3, delivery)"]);
+    assert_eq!(
+        goals,
+        ["ObjectAt(cube1, delivery)", "ObjectAt(cube2, delivery)", "ObjectAt(cube3, delivery)"]
+    );
     // MoveTo(delivery) appears once per delivery, not once in total: the tree is a tree.
     let moves = bt
         .nodes

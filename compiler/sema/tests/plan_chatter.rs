@@ -48,7 +48,11 @@ fn reversed_place_preconditions_chatter_with_chain_help_and_fix() {
     assert_eq!(d.primary.span, pre[1].span, "primary on the later InHand(o)");
     assert_eq!(d.labels.len(), 1);
     assert_eq!(d.labels[0].span, pre[0].span, "label on the earlier RobotAt(at)");
-    assert_eq!(d.notes, vec!["InHand(cube) ← Pick(cube) ← RobotAt(cube) ← MoveTo(cube) falsifies RobotAt(delivery)".to_string()]);
+    assert_eq!(
+        d.notes,
+        vec!["InHand(cube) ← Pick(cube) ← RobotAt(cube) ← MoveTo(cube) falsifies RobotAt(delivery)"
+            .to_string()]
+    );
     assert_eq!(d.help.as_deref(), Some("write 'pre InHand(o), RobotAt(at)'"));
     assert!(d.message.contains("`MoveTo(cube)`"), "{}", d.message);
     let fix = d.fix.as_ref().unwrap();
@@ -105,11 +109,18 @@ fn a_goal_undone_by_a_later_goal_is_caught() {
         d.notes,
         vec!["ObjectAt(cube, delivery) ← Place(cube, delivery) ← InHand(cube) ← Pick(cube) ← RobotAt(cube) ← MoveTo(cube) falsifies Docked".to_string()]
     );
-    assert_eq!(d.help.as_deref(), Some("write the goals in this order: 'goal ObjectAt(cube, delivery)', 'goal Docked'"));
-    let edits: Vec<_> = d.fix.as_ref().unwrap().edits.iter().map(|e| (e.span, e.replacement.clone())).collect();
+    assert_eq!(
+        d.help.as_deref(),
+        Some("write the goals in this order: 'goal ObjectAt(cube, delivery)', 'goal Docked'")
+    );
+    let edits: Vec<_> =
+        d.fix.as_ref().unwrap().edits.iter().map(|e| (e.span, e.replacement.clone())).collect();
     assert_eq!(
         edits,
-        vec![(goals[0].span, "goal ObjectAt(cube, delivery)".to_string()), (goals[1].span, "goal Docked".to_string())]
+        vec![
+            (goals[0].span, "goal ObjectAt(cube, delivery)".to_string()),
+            (goals[1].span, "goal Docked".to_string())
+        ]
     );
 }
 
@@ -117,7 +128,14 @@ fn a_goal_undone_by_a_later_goal_is_caught() {
 fn docking_after_the_delivery_is_fine() {
     let mut b = ModelBuilder::moma();
     b.entities(&["cube"], "Object").entities(&["delivery"], "Location");
-    b.task("DockLast", &[GoalSpec::Always("BatteryOk"), GoalSpec::Achieve("ObjectAt(cube, delivery)"), GoalSpec::Achieve("Docked")]);
+    b.task(
+        "DockLast",
+        &[
+            GoalSpec::Always("BatteryOk"),
+            GoalSpec::Achieve("ObjectAt(cube, delivery)"),
+            GoalSpec::Achieve("Docked"),
+        ],
+    );
     let model = b.build();
     let planned = plan(&model, &model.tasks[0], Options::default());
     assert!(planned.diagnostics.is_empty(), "{:?}", planned.diagnostics);
@@ -130,7 +148,10 @@ fn a_long_goal_list_is_checked_through_the_index() {
     let names: Vec<&str> = cubes.iter().map(String::as_str).collect();
     let mut b = ModelBuilder::moma();
     b.entities(&names, "Object").entities(&["delivery"], "Location");
-    b.task("DockFirst", &[GoalSpec::Achieve("Docked"), GoalSpec::For("ObjectAt(o, delivery)", "o", "Object")]);
+    b.task(
+        "DockFirst",
+        &[GoalSpec::Achieve("Docked"), GoalSpec::For("ObjectAt(o, delivery)", "o", "Object")],
+    );
     let model = b.build();
     let planned = plan(&model, &model.tasks[0], Options::default());
     let found = chatter_diagnostics(&planned);
@@ -204,7 +225,13 @@ fn the_fix_keeps_the_authors_order_where_it_is_free() {
     for c in ["A", "B", "C", "Done"] {
         b.condition(c, false);
     }
-    b.skill("MakeA", &[], &["A"], &[], 1.0).skill("MakeB", &[], &["B"], &[], 1.0).skill("MakeC", &[], &["C"], &["A"], 1.0);
+    b.skill("MakeA", &[], &["A"], &[], 1.0).skill("MakeB", &[], &["B"], &[], 1.0).skill(
+        "MakeC",
+        &[],
+        &["C"],
+        &["A"],
+        1.0,
+    );
     b.skill("Finish", &["A", "B", "C"], &["Done"], &[], 1.0);
     b.task("T", &[GoalSpec::Achieve("Done")]);
     let model = b.build();
@@ -224,5 +251,8 @@ fn the_bt_of_a_conflicting_sequence_is_not_built_but_unrelated_nodes_are_fine() 
     let planned = plan(&model, &model.tasks[0], ALLOW);
     let bt = planned.bt.unwrap();
     assert_eq!(bt.len(), 18);
-    assert!(bt.nodes.iter().any(|n| matches!(&n.kind, NodeKind::Action(a) if model.action_name(a) == "Recharge")));
+    assert!(bt
+        .nodes
+        .iter()
+        .any(|n| matches!(&n.kind, NodeKind::Action(a) if model.action_name(a) == "Recharge")));
 }

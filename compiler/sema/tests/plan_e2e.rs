@@ -124,7 +124,8 @@ fn conflicting_goals_with_no_good_order_are_a_chattering_cycle() {
 
 #[test]
 fn node_spans_slice_to_the_source_that_produced_them() {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/fetch.pol")).unwrap();
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/fetch.pol")).unwrap();
     let analysis = check(&text);
     let bt = analysis.bts[0].as_ref().unwrap();
     let slices: Vec<(&str, &str)> =
@@ -155,16 +156,24 @@ fn an_unused_skill_of_the_checked_file_is_a_warning() {
 #[test]
 fn skills_are_not_called_unused_in_a_file_without_tasks_or_when_planning_failed() {
     let library = "condition Waved\nskill Wave { post Waved }\n";
-    assert!(!check(library).diagnostics.iter().any(|d| d.code == Code::UnusedDeclaration && d.message.contains("skill")));
-    let failing = "use moma\ncondition Waved\ncondition Flying\nskill Wave { post Waved }\ntask T { goal Flying }\n";
+    assert!(!check(library)
+        .diagnostics
+        .iter()
+        .any(|d| d.code == Code::UnusedDeclaration && d.message.contains("skill")));
+    let failing =
+        "use moma\ncondition Waved\ncondition Flying\nskill Wave { post Waved }\ntask T { goal Flying }\n";
     let analysis = check(failing);
     assert!(analysis.diagnostics.iter().any(|d| d.code == Code::NoAchiever));
-    assert!(!analysis.diagnostics.iter().any(|d| d.code == Code::UnusedDeclaration && d.message.contains("skill")));
+    assert!(!analysis
+        .diagnostics
+        .iter()
+        .any(|d| d.code == Code::UnusedDeclaration && d.message.contains("skill")));
 }
 
 #[test]
 fn an_expansion_cycle_from_text_labels_both_skills() {
-    let text = "condition P\ncondition Q\nskill A { pre Q post P }\nskill B { pre P post Q }\ntask T { goal P }\n";
+    let text =
+        "condition P\ncondition Q\nskill A { pre Q post P }\nskill B { pre P post Q }\ntask T { goal P }\n";
     let analysis = check(text);
     let d = only(&analysis, Code::ExpansionCycle);
     let labels: Vec<&str> = d.labels.iter().map(|l| analysis.sources.slice(l.span)).collect();
@@ -174,14 +183,17 @@ fn an_expansion_cycle_from_text_labels_both_skills() {
 
 #[test]
 fn the_safer_move_alternative_only_reaches_objects() {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/safe_move.pol")).unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/safe_move.pol"))
+        .unwrap();
     let analysis = check(&text);
     let bt = analysis.bts[0].as_ref().unwrap();
     let safe: Vec<String> = bt
         .nodes
         .iter()
         .filter_map(|n| match &n.kind {
-            NodeKind::Action(a) if analysis.model.skill(a.skill).name == "SafeMoveTo" => Some(analysis.model.action_name(a)),
+            NodeKind::Action(a) if analysis.model.skill(a.skill).name == "SafeMoveTo" => {
+                Some(analysis.model.action_name(a))
+            }
             _ => None,
         })
         .collect();

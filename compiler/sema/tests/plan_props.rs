@@ -48,11 +48,14 @@ fn random_domain(bytes: &[u8]) -> ModelBuilder {
     b.entities(&locations.iter().map(String::as_str).collect::<Vec<_>>(), "Location");
 
     // Conditions: (name, parameter types as indices into TYPES).
-    let conditions: Vec<(String, Vec<usize>)> =
-        (0..2 + c.below(4)).map(|i| (format!("C{i}"), (0..c.below(3)).map(|_| c.below(2)).collect())).collect();
+    let conditions: Vec<(String, Vec<usize>)> = (0..2 + c.below(4))
+        .map(|i| (format!("C{i}"), (0..c.below(3)).map(|_| c.below(2)).collect()))
+        .collect();
     for (name, params) in &conditions {
-        let params: Vec<String> = params.iter().enumerate().map(|(i, &t)| format!("p{i}: {}", TYPES[t])).collect();
-        let signature = if params.is_empty() { name.clone() } else { format!("{name}({})", params.join(", ")) };
+        let params: Vec<String> =
+            params.iter().enumerate().map(|(i, &t)| format!("p{i}: {}", TYPES[t])).collect();
+        let signature =
+            if params.is_empty() { name.clone() } else { format!("{name}({})", params.join(", ")) };
         let exclusive = c.chance(30);
         b.condition(&signature, exclusive);
     }
@@ -63,11 +66,13 @@ fn random_domain(bytes: &[u8]) -> ModelBuilder {
         if wildcard && c.chance(25) {
             return "_".to_string();
         }
-        let compatible: Vec<usize> = (0..skill_params.len()).filter(|&i| want == 0 || skill_params[i] == 1).collect();
+        let compatible: Vec<usize> =
+            (0..skill_params.len()).filter(|&i| want == 0 || skill_params[i] == 1).collect();
         if !compatible.is_empty() && c.chance(80) {
             return format!("a{}", compatible[c.below(compatible.len())]);
         }
-        let pool: Vec<&String> = if want == 1 { objects.iter().collect() } else { objects.iter().chain(&locations).collect() };
+        let pool: Vec<&String> =
+            if want == 1 { objects.iter().collect() } else { objects.iter().chain(&locations).collect() };
         pool[c.below(pool.len())].clone()
     };
     // An atom over one of the conditions `0..below` (all of them when `below` is 0).
@@ -80,7 +85,9 @@ fn random_domain(bytes: &[u8]) -> ModelBuilder {
         let args: Vec<String> = params.iter().map(|&t| argument(c, skill_params, t, wildcard)).collect();
         format!("{name}({})", args.join(", "))
     };
-    let atom = |c: &mut Choices<'_>, skill_params: &[usize], wildcard: bool| atom_below(c, skill_params, wildcard, 0);
+    let atom = |c: &mut Choices<'_>, skill_params: &[usize], wildcard: bool| {
+        atom_below(c, skill_params, wildcard, 0)
+    };
 
     // Each skill achieves one "main" condition with exactly that condition's parameters, so
     // achieving it binds every parameter; extra post atoms (rare) may leave some unbound.
@@ -89,8 +96,10 @@ fn random_domain(bytes: &[u8]) -> ModelBuilder {
         let main = c.below(conditions.len());
         achieved.push(main);
         let (main_name, params) = conditions[main].clone();
-        let list: Vec<String> = params.iter().enumerate().map(|(i, &t)| format!("a{i}: {}", TYPES[t])).collect();
-        let signature = if params.is_empty() { format!("S{s}") } else { format!("S{s}({})", list.join(", ")) };
+        let list: Vec<String> =
+            params.iter().enumerate().map(|(i, &t)| format!("a{i}: {}", TYPES[t])).collect();
+        let signature =
+            if params.is_empty() { format!("S{s}") } else { format!("S{s}({})", list.join(", ")) };
         let main_post = if params.is_empty() {
             main_name.clone()
         } else {
@@ -166,7 +175,11 @@ fn check_tree(model: &Model, bt: &Bt, chattering_allowed: bool) -> Result<(), Te
         }
         if node.kind == NodeKind::Fallback {
             let first = node.children.first().map(|&f| &bt.node(f).kind);
-            prop_assert!(matches!(first, Some(NodeKind::Condition(_))), "Fallback {} starts with a Condition", index);
+            prop_assert!(
+                matches!(first, Some(NodeKind::Condition(_))),
+                "Fallback {} starts with a Condition",
+                index
+            );
         }
         if node.kind != NodeKind::Sequence || chattering_allowed {
             continue;
@@ -209,23 +222,31 @@ fn pattern_text(model: &Model, skill: usize, pre: usize) -> String {
         })
         .collect();
     let name = &model.condition(pattern.condition).name;
-    if args.is_empty() { name.clone() } else { format!("{name}({})", args.join(", ")) }
+    if args.is_empty() {
+        name.clone()
+    } else {
+        format!("{name}({})", args.join(", "))
+    }
 }
 
 /// Apply a pre-condition reorder fix to the model: each edited slot takes the atom whose text
 /// is the replacement.
 fn apply_pre_fix(model: &mut Model, diagnostic: &Diagnostic) -> bool {
     let Some(fix) = &diagnostic.fix else { return false };
-    let Some(skill) = model.skills.iter().position(|s| s.pre.iter().any(|p| p.span == diagnostic.primary.span)) else {
+    let Some(skill) =
+        model.skills.iter().position(|s| s.pre.iter().any(|p| p.span == diagnostic.primary.span))
+    else {
         return false;
     };
-    let texts: Vec<String> = (0..model.skills[skill].pre.len()).map(|i| pattern_text(model, skill, i)).collect();
+    let texts: Vec<String> =
+        (0..model.skills[skill].pre.len()).map(|i| pattern_text(model, skill, i)).collect();
     let old = model.skills[skill].pre.clone();
     let mut taken = vec![false; old.len()];
     let mut new = old.clone();
     for edit in &fix.edits {
         let Some(slot) = old.iter().position(|p| p.span == edit.span) else { return false };
-        let Some(source) = (0..old.len()).find(|&i| !taken[i] && texts[i] == edit.replacement && old[i].span != edit.span)
+        let Some(source) =
+            (0..old.len()).find(|&i| !taken[i] && texts[i] == edit.replacement && old[i].span != edit.span)
         else {
             return false;
         };
@@ -278,5 +299,3 @@ proptest! {
         }
     }
 }
-
-

@@ -4,7 +4,7 @@
 //! Every case is measured in steady state: one skill runs "forever" (a duration of 10^9 ticks)
 //! so each iteration is one full tick from the root to that skill and one poll. For the 1k-goal
 //! tree, the first 999 goals already hold, so a tick checks all of them and then walks the last
-//! goal's subtree down to its MoveTo: 2 009 visited nodes per tick.
+//! goal's subtree down to its MoveTo: 2 008 visited nodes per tick.
 //!
 //! `cargo bench -p policyc-runtime --bench tick -- --warm-up-time 1 --measurement-time 3`
 

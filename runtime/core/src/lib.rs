@@ -38,6 +38,24 @@
 //! another starts, so two skills never run at once), the end conditions are checked, then the
 //! world advances one tick. The same policy, world, scenario and seed give a byte-identical
 //! trace.
+//!
+//! # Where the targets differ, by design
+//!
+//! In the nominal run the BT, the FSM, the seq-FSM and the HFSM start the same skills at the
+//! same ticks, and with any one ground action failing once the BT, the FSM and the HFSM start
+//! the same skills (the HFSM tick for tick like the BT). The differences the tests pin down:
+//! - After the goal holds, the BT and HFSM keep ticking and redo what an outside agent undoes
+//!   (the cube moved back); the FSM and seq-FSM have ended at SUCCESS and do nothing.
+//! - A failing primary achiever with an alternative (MoveTo / SafeMoveTo): the BT's memoryless
+//!   Fallback starts the alternative, then on the next tick retries the primary first and
+//!   cancels the alternative; the FSM stays in the alternative state until it ends. With one
+//!   failure the BT starts one extra `MoveTo`; with a primary that keeps failing the BT never
+//!   lets the alternative finish (the chattering detector stops it, naming both), while the
+//!   FSM completes the task through the alternative.
+//! - The seq-FSM ends at the first failure, and has no connected states: when `BatteryOk`
+//!   drops it carries on with its plan and ends with `goal_holds == false`.
+//! - An FSM lowered from a chattering BT follows its nominal plan as far as the lowering cut it;
+//!   it does not loop as the BT does, so it is not the detector that ends it.
 
 pub mod chatter;
 mod engine;

@@ -48,8 +48,11 @@ fn the_runtime_detector_stops_the_chattering_example_and_names_both_moves() {
 fn fsm_plan_ends_in_success(case: &Compiled) -> bool {
     use policyc_ir::fsm::{Outcome as IrOutcome, PlanEnd, StateKind, Trigger};
     let Some(success) = case.fsm.maybe_success() else { return false };
-    let last_step =
-        case.fsm.state_ids().filter(|&id| matches!(case.fsm.state(id).kind, StateKind::Step { .. })).last();
+    // The state of the plan's last step (the lowering may add steps the plan never reaches).
+    let last_index = case.fsm.plan.steps.len().checked_sub(1);
+    let last_step = case.fsm.state_ids().find(
+        |&id| matches!(case.fsm.state(id).kind, StateKind::Step { index, .. } if Some(index) == last_index),
+    );
     case.fsm.plan.end == PlanEnd::Repeats
         && last_step.is_some_and(|last| {
             case.fsm.transitions.iter().any(|t| {
@@ -89,4 +92,14 @@ fn a_larger_limit_lets_the_loop_run_longer_before_stopping() {
     let relaxed = case.run("bt", "", 0, &lenient);
     assert_eq!(relaxed.summary.outcome, Outcome::Chattering);
     assert!(relaxed.summary.ticks > strict, "{} vs {strict}", relaxed.summary.ticks);
+}
+
+#[test]
+fn the_chattering_message_is_one_readable_sentence() {
+    let case = &examples(true)[0];
+    let run = case.run("bt", "", 0, &RunConfig::default());
+    assert_eq!(
+        run.summary.reason,
+        "chattering: MoveTo(delivery) and MoveTo(cube) keep preempting each other (4 times within 1000 ticks)"
+    );
 }

@@ -55,3 +55,33 @@ fn the_safe_move_example_shows_the_designed_difference() {
     assert_eq!(&bt[..4], ["MoveTo(cube)", "SafeMoveTo(cube)", "MoveTo(cube)", "Pick(cube)"]);
     assert_eq!(&fsm[..3], ["MoveTo(cube)", "SafeMoveTo(cube)", "Pick(cube)"]);
 }
+
+#[test]
+fn a_primary_that_keeps_failing_makes_the_bt_oscillate_while_the_fsm_uses_the_alternative() {
+    let case = &example("safe_move.pol")[0];
+    let scenario = "[[event]]\nfail = \"MoveTo(cube)\"\ncount = 1000\nreason = \"path blocked\"\n";
+    let config = policyc_runtime::RunConfig::default();
+    // The memoryless Fallback restarts MoveTo(cube) every tick after it failed, cancelling
+    // SafeMoveTo(cube) before it can finish: the detector ends the loop and names both.
+    for target in ["bt", "hfsm"] {
+        let run = case.run(target, scenario, 0, &config);
+        assert_eq!(
+            run.summary.outcome,
+            policyc_runtime::Outcome::Chattering,
+            "{target}: {}",
+            run.summary.reason
+        );
+        assert!(
+            run.summary.reason.contains("SafeMoveTo(cube) and MoveTo(cube)")
+                || run.summary.reason.contains("MoveTo(cube) and SafeMoveTo(cube)"),
+            "{}",
+            run.summary.reason
+        );
+        assert_eq!(run.summary.skills["SafeMoveTo(cube)"].successes, 0);
+    }
+    // The FSM stays in the alternative state until it succeeds, and completes the task.
+    let fsm = case.run("fsm", scenario, 0, &config);
+    assert!(fsm.summary.is_success(), "{}", fsm.summary.reason);
+    assert_eq!(fsm.summary.skills["SafeMoveTo(cube)"].successes, 1);
+    assert_eq!(fsm.summary.skills["MoveTo(cube)"].failures, 1);
+}

@@ -314,3 +314,51 @@ fn seeded_random_failures_every_target_stays_one_skill_at_a_time_and_determinist
         }
     }
 }
+
+#[test]
+fn jsonl_traces_are_byte_identical_for_the_same_seed_on_every_target() {
+    let cases = cases();
+    let case = cases.iter().find(|c| c.has_battery_goal()).expect("a recharge case");
+    let scenario = policyc_runtime::Scenario::parse(
+        "random_failures = 0.2\n[[event]]\ntick = 9\ndrop_battery = true\n",
+        &case.model,
+    )
+    .expect("parses");
+    for target in TARGETS {
+        let bytes = |seed: u64| {
+            let mut world = policyc_runtime::SymbolicWorld::new(&case.model, &scenario, seed);
+            let mut trace = policyc_runtime::JsonlTrace::new(Vec::new());
+            policyc_runtime::run(&case.policy(target), &case.model, &mut world, &config(), &mut trace)
+                .expect("binds");
+            trace.finish().expect("in memory")
+        };
+        let first = bytes(5);
+        assert!(!first.is_empty());
+        assert_eq!(first, bytes(5), "{target}");
+    }
+}
+
+#[test]
+fn one_skill_object_per_ground_action_whatever_the_container() {
+    let case = &example("five_cubes.pol")[0];
+    let distinct: std::collections::BTreeSet<String> = case
+        .bt
+        .nodes
+        .iter()
+        .filter_map(|node| match &node.kind {
+            policyc_ir::bt::NodeKind::Action(action) => Some(case.model.action_name(action)),
+            _ => None,
+        })
+        .collect();
+    // MoveTo(delivery) is five steps of the FSM, five nodes of the BT: still one skill object.
+    let moves = case.fsm.states.iter().filter(|s| s.name.starts_with("MoveTo(delivery)")).count();
+    assert_eq!(moves, 5);
+    for target in TARGETS {
+        let run = case.run(target, "", 0, &config());
+        assert_eq!(run.world.skills_created.get() as usize, distinct.len(), "{target}");
+        assert_eq!(run.summary.skills.len(), distinct.len(), "{target}");
+        if target != "seq-fsm" {
+            assert_eq!(run.summary.skills["MoveTo(delivery)"].starts, 5, "{target}");
+        }
+    }
+}

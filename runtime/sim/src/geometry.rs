@@ -89,10 +89,7 @@ impl Footprint {
     /// A point of the box's own frame in the world.
     pub fn to_world(&self, local: Point) -> Point {
         let (s, c) = self.yaw.sin_cos();
-        Point::new(
-            self.center.x + c * local.x - s * local.y,
-            self.center.y + s * local.x + c * local.y,
-        )
+        Point::new(self.center.x + c * local.x - s * local.y, self.center.y + s * local.x + c * local.y)
     }
 
     /// Is `p` inside the box shrunk by `margin` on every side (grown when negative)?

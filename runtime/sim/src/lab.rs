@@ -60,7 +60,11 @@ impl Lab {
             .zip(&approach)
             .map(|(s, near)| {
                 let far = work_pose(s, VIEW_STANDOFF);
-                if grid.reachable(start, far, &MOVE_PROFILE) { far } else { *near }
+                if grid.reachable(start, far, &MOVE_PROFILE) {
+                    far
+                } else {
+                    *near
+                }
             })
             .collect();
         Ok(Lab { spec, grid, approach, viewpoint })
@@ -141,8 +145,11 @@ fn side_axes(s: &Surface) -> (Point, f64, Point, f64) {
     let (sin, cos) = s.footprint.yaw.sin_cos();
     let normal = Point::new(cos * local.x - sin * local.y, sin * local.x + cos * local.y);
     let tangent = Point::new(-normal.y, normal.x);
-    let (half_depth, half_width) =
-        if local.x != 0.0 { (s.footprint.half.x, s.footprint.half.y) } else { (s.footprint.half.y, s.footprint.half.x) };
+    let (half_depth, half_width) = if local.x != 0.0 {
+        (s.footprint.half.x, s.footprint.half.y)
+    } else {
+        (s.footprint.half.y, s.footprint.half.x)
+    };
     (normal, half_depth, tangent, half_width)
 }
 

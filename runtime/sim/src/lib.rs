@@ -79,6 +79,52 @@ pub use spec::{FileError, WorldError, WorldSpec, DEFAULT_WORLD_NAME, DEFAULT_WOR
 pub use world::{BindError, ObjectRef, SimWorld, POSITION_TOLERANCE, TICK, YAW_TOLERANCE};
 
 use policyc_runtime::skill::{Status, World};
+use std::sync::Arc;
+
+/// `--world W`: `lab` (or nothing) is the embedded lab; anything else is a TOML file.
+pub fn load_lab(name_or_path: &str) -> Result<Arc<Lab>, FileError> {
+    if name_or_path == DEFAULT_WORLD_NAME {
+        return Lab::default_lab();
+    }
+    let source = std::fs::read_to_string(name_or_path).map_err(|e| FileError {
+        origin: name_or_path.to_string(),
+        line: None,
+        message: format!("cannot read the world file: {e} (the built-in world is `{DEFAULT_WORLD_NAME}`)"),
+    })?;
+    Lab::from_toml(&source, name_or_path)
+}
+
+/// `--scenario S`: a name of [`NAMED_SCENARIOS`], or a TOML file.
+pub fn load_scenario(name_or_path: &str) -> Result<Scenario, FileError> {
+    if let Some(scenario) = Scenario::named(name_or_path) {
+        return Ok(scenario);
+    }
+    if !name_or_path.ends_with(".toml") && !std::path::Path::new(name_or_path).exists() {
+        return Err(FileError {
+            origin: "--scenario".to_string(),
+            line: None,
+            message: format!(
+                "unknown scenario `{name_or_path}`; the named scenarios are {}, or give a .toml file",
+                NAMED_SCENARIOS.join(", ")
+            ),
+        });
+    }
+    let source = std::fs::read_to_string(name_or_path).map_err(|e| FileError {
+        origin: name_or_path.to_string(),
+        line: None,
+        message: format!("cannot read the scenario file: {e}"),
+    })?;
+    Scenario::from_toml(&source, name_or_path)
+}
+
+/// Ticks in `seconds` of simulated time (for `--max-time`).
+pub fn ticks_for(seconds: f64) -> u64 {
+    if seconds.is_finite() && seconds > 0.0 {
+        (seconds / TICK).ceil() as u64
+    } else {
+        0
+    }
+}
 
 /// Run one skill to its end: start it with `args`, then poll and advance until it stops
 /// running or `max_seconds` of sim time pass. Returns the last status and the failure reason.

@@ -9,8 +9,8 @@
 
 use crate::geometry::{Footprint, Point, Pose2};
 use crate::spec::WorldSpec;
-use std::collections::{BTreeMap, BinaryHeap};
 use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap};
 use std::sync::{Arc, Mutex};
 
 /// Grid resolution in metres.
@@ -67,10 +67,8 @@ impl NavGrid {
     pub fn new(spec: &WorldSpec) -> NavGrid {
         let width = (spec.room_size.x / CELL).ceil().max(1.0) as usize;
         let height = (spec.room_size.y / CELL).ceil().max(1.0) as usize;
-        let origin = Point::new(
-            -(width as f64) * CELL / 2.0 + CELL / 2.0,
-            -(height as f64) * CELL / 2.0 + CELL / 2.0,
-        );
+        let origin =
+            Point::new(-(width as f64) * CELL / 2.0 + CELL / 2.0, -(height as f64) * CELL / 2.0 + CELL / 2.0);
         let bodies: Vec<Footprint> = spec
             .room_walls()
             .into_iter()
@@ -110,10 +108,7 @@ impl NavGrid {
     /// Distance from `p` to the nearest fixed body or temporary obstacle.
     fn clearance_at(&self, cell: usize, obstacles: &[TemporaryObstacle]) -> f64 {
         let p = self.center_of(cell);
-        obstacles
-            .iter()
-            .map(|o| o.footprint.distance(p))
-            .fold(self.clearance[cell] as f64, f64::min)
+        obstacles.iter().map(|o| o.footprint.distance(p)).fold(self.clearance[cell] as f64, f64::min)
     }
 
     /// Can the robot stand at `p` at all (bare footprint, fixed bodies and obstacles)?
@@ -259,7 +254,9 @@ impl NavGrid {
         let mut i = 0;
         while i + 1 < points.len() {
             let mut j = i + 1;
-            while j + 1 < points.len() && self.shortcut_clear(points[i], points[j + 1], required, start, goal_point, obstacles) {
+            while j + 1 < points.len()
+                && self.shortcut_clear(points[i], points[j + 1], required, start, goal_point, obstacles)
+            {
                 j += 1;
             }
             path.push(points[j]);
@@ -282,7 +279,8 @@ impl NavGrid {
             let p = a + (b - a) * (i as f64 / steps as f64);
             let Some(c) = self.cell_of(p) else { return false };
             let d = self.clearance_at(c, obstacles);
-            let near_end = (p - start).norm() <= ENDPOINT_SLACK_RADIUS || (p - goal).norm() <= ENDPOINT_SLACK_RADIUS;
+            let near_end =
+                (p - start).norm() <= ENDPOINT_SLACK_RADIUS || (p - goal).norm() <= ENDPOINT_SLACK_RADIUS;
             d >= required || (near_end && d >= ROBOT_RADIUS)
         })
     }
@@ -312,7 +310,12 @@ impl NavGrid {
 
     /// Nearest cell (breadth-first, within a metre) that the field reaches and that the
     /// bare footprint can drive to.
-    fn maybe_escape_cell(&self, start: usize, field: &[u32], obstacles: &[TemporaryObstacle]) -> Option<usize> {
+    fn maybe_escape_cell(
+        &self,
+        start: usize,
+        field: &[u32],
+        obstacles: &[TemporaryObstacle],
+    ) -> Option<usize> {
         let limit = (1.0 / CELL) as usize;
         let mut seen = vec![false; self.clearance.len()];
         let mut frontier = vec![start];

@@ -90,7 +90,8 @@ pub fn render_svg(world: &SimWorld, title: &str) -> Result<String, PlotError> {
             corners.iter().map(|c| px(c.x, c.y)).collect()
         };
         for wall in spec.room_walls().iter().chain(spec.walls.iter().map(|w| &w.footprint)) {
-            root.draw(&Polygon::new(polygon(wall.corners()), RGBColor(60, 60, 60).filled())).map_err(draw_err)?;
+            root.draw(&Polygon::new(polygon(wall.corners()), RGBColor(60, 60, 60).filled()))
+                .map_err(draw_err)?;
         }
         let label_font = ("sans-serif", 12).into_font();
         for s in &spec.surfaces {
@@ -101,9 +102,14 @@ pub fn render_svg(world: &SimWorld, title: &str) -> Result<String, PlotError> {
             root.draw(&PathElement::new(outline, BLACK.stroke_width(1))).map_err(draw_err)?;
             let (cx, cy) = px(s.footprint.center.x, s.footprint.center.y);
             let half_height = (s.footprint.half.y * SCALE) as i32;
-            let label_y = if s.footprint.center.y > 0.0 { cy + half_height + 4 } else { cy - half_height - 16 };
-            root.draw(&Text::new(s.name.clone(), (cx - 3 * s.name.len() as i32, label_y), label_font.clone()))
-                .map_err(draw_err)?;
+            let label_y =
+                if s.footprint.center.y > 0.0 { cy + half_height + 4 } else { cy - half_height - 16 };
+            root.draw(&Text::new(
+                s.name.clone(),
+                (cx - 3 * s.name.len() as i32, label_y),
+                label_font.clone(),
+            ))
+            .map_err(draw_err)?;
         }
 
         // The path, one polyline per stretch of the same skill.
@@ -134,17 +140,39 @@ pub fn render_svg(world: &SimWorld, title: &str) -> Result<String, PlotError> {
         let (ex, ey) = px(end.x, end.y);
         let radius = (crate::nav::ROBOT_RADIUS * SCALE) as i32;
         root.draw(&Circle::new((ex, ey), radius, RGBColor(30, 30, 30).stroke_width(1))).map_err(draw_err)?;
-        let nose = px(end.x + end.yaw.cos() * crate::nav::ROBOT_RADIUS, end.y + end.yaw.sin() * crate::nav::ROBOT_RADIUS);
+        let nose = px(
+            end.x + end.yaw.cos() * crate::nav::ROBOT_RADIUS,
+            end.y + end.yaw.sin() * crate::nav::ROBOT_RADIUS,
+        );
         root.draw(&PathElement::new(vec![(ex, ey), nose], BLACK.stroke_width(2))).map_err(draw_err)?;
 
-        // Cubes where they are now.
+        // Cubes where they are now; cubes lying together share one label.
+        let mut labelled: Vec<(f64, f64, Vec<String>)> = Vec::new();
         for c in 0..spec.cubes.len() {
             let [x, y, _] = world.cube_position(c);
             let (cx, cy) = px(x, y);
             root.draw(&Rectangle::new([(cx - 4, cy - 4), (cx + 4, cy + 4)], RGBColor(200, 30, 30).filled()))
                 .map_err(draw_err)?;
-            root.draw(&Text::new(spec.cubes[c].name.clone(), (cx + 6, cy - 6), ("sans-serif", 10).into_font()))
+            match labelled.iter_mut().find(|(lx, ly, _)| (lx - x).hypot(ly - y) < 0.5) {
+                Some((_, _, names)) => names.push(spec.cubes[c].name.clone()),
+                None => labelled.push((x, y, vec![spec.cubes[c].name.clone()])),
+            }
+        }
+        for (x, y, names) in labelled {
+            let (cx, cy) = px(x, y);
+            root.draw(&Text::new(names.join(", "), (cx + 8, cy - 14), ("sans-serif", 10).into_font()))
                 .map_err(draw_err)?;
+        }
+
+        // Grasps and placements as dots in their skill's colour.
+        for e in &world.recorder().events {
+            if e.kind == EventKind::SkillSucceeded
+                && (e.text.starts_with("Pick ") || e.text.starts_with("Place "))
+            {
+                let skill = if e.text.starts_with("Pick ") { "Pick" } else { "Place" };
+                root.draw(&Circle::new(px(e.x, e.y), 5, skill_colour(Some(skill)).filled()))
+                    .map_err(draw_err)?;
+            }
         }
 
         // Events: failures as crosses, disturbances as triangles, numbered for the legend.
@@ -163,8 +191,12 @@ pub fn render_svg(world: &SimWorld, title: &str) -> Result<String, PlotError> {
                 _ => root.draw(&Cross::new(at, 6, RED.stroke_width(2))).map_err(draw_err)?,
             }
             if n < MAX_LISTED_EVENTS {
-                root.draw(&Text::new(format!("{}", n + 1), (at.0 + 7, at.1 + 2), ("sans-serif", 11).into_font()))
-                    .map_err(draw_err)?;
+                root.draw(&Text::new(
+                    format!("{}", n + 1),
+                    (at.0 + 7, at.1 + 2),
+                    ("sans-serif", 11).into_font(),
+                ))
+                .map_err(draw_err)?;
             }
         }
 
@@ -180,11 +212,28 @@ pub fn render_svg(world: &SimWorld, title: &str) -> Result<String, PlotError> {
                 seen.push(sample.skill);
             }
         }
+        for e in &world.recorder().events {
+            for skill in ["Pick", "Place"] {
+                if e.kind == EventKind::SkillSucceeded
+                    && e.text.starts_with(skill)
+                    && !seen.contains(&Some(skill))
+                {
+                    seen.push(Some(skill));
+                }
+            }
+        }
         for skill in seen {
-            root.draw(&PathElement::new(vec![(lx, ly + 6), (lx + 28, ly + 6)], skill_colour(skill).stroke_width(4)))
-                .map_err(draw_err)?;
-            root.draw(&Text::new(skill.unwrap_or("idle").to_string(), (lx + 36, ly), ("sans-serif", 12).into_font()))
-                .map_err(draw_err)?;
+            root.draw(&PathElement::new(
+                vec![(lx, ly + 6), (lx + 28, ly + 6)],
+                skill_colour(skill).stroke_width(4),
+            ))
+            .map_err(draw_err)?;
+            root.draw(&Text::new(
+                skill.unwrap_or("idle").to_string(),
+                (lx + 36, ly),
+                ("sans-serif", 12).into_font(),
+            ))
+            .map_err(draw_err)?;
             ly += 18;
         }
         ly += 12;

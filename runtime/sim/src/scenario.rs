@@ -58,7 +58,10 @@ pub enum BatteryWhen {
 pub enum MoveWhen {
     At(f64),
     /// Once the cube has rested on `surface` for `seconds` (the task was done).
-    AfterRestingAt { surface: String, seconds: f64 },
+    AfterRestingAt {
+        surface: String,
+        seconds: f64,
+    },
 }
 
 /// A disturbance and where it was written.
@@ -89,18 +92,47 @@ struct RawScenario {
 #[derive(Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 enum RawDisturbance {
-    BatteryLevel { level: f64, at: Option<f64>, after_carrying: Option<f64> },
-    BlockTarget { nth_move: Option<u32>, delay: Option<f64>, duration: Option<f64>, size: Option<f64> },
-    GraspSlip { nth: Option<u32>, probability: Option<f64> },
-    DropCube { after_carrying: Option<f64>, nth: Option<u32>, probability: Option<f64> },
-    MoveCube { cube: String, to: String, at: Option<f64>, after_resting_at: Option<String>, rest_seconds: Option<f64> },
-    Emergency { at: f64, duration: Option<f64> },
+    BatteryLevel {
+        level: f64,
+        at: Option<f64>,
+        after_carrying: Option<f64>,
+    },
+    BlockTarget {
+        nth_move: Option<u32>,
+        delay: Option<f64>,
+        duration: Option<f64>,
+        size: Option<f64>,
+    },
+    GraspSlip {
+        nth: Option<u32>,
+        probability: Option<f64>,
+    },
+    DropCube {
+        after_carrying: Option<f64>,
+        nth: Option<u32>,
+        probability: Option<f64>,
+    },
+    MoveCube {
+        cube: String,
+        to: String,
+        at: Option<f64>,
+        after_resting_at: Option<String>,
+        rest_seconds: Option<f64>,
+    },
+    Emergency {
+        at: f64,
+        duration: Option<f64>,
+    },
 }
 
 impl Scenario {
     /// No disturbances.
     pub fn nominal() -> Scenario {
-        Scenario { name: "nominal".to_string(), origin: "scenario nominal".to_string(), disturbances: Vec::new() }
+        Scenario {
+            name: "nominal".to_string(),
+            origin: "scenario nominal".to_string(),
+            disturbances: Vec::new(),
+        }
     }
 
     /// A built-in scenario (see [`NAMED_SCENARIOS`]).
@@ -127,7 +159,10 @@ impl Scenario {
         Some(Scenario {
             name: name.to_string(),
             origin: format!("scenario {name}"),
-            disturbances: list.into_iter().map(|disturbance| DisturbanceEntry { disturbance, line: None }).collect(),
+            disturbances: list
+                .into_iter()
+                .map(|disturbance| DisturbanceEntry { disturbance, line: None })
+                .collect(),
         })
     }
 
@@ -225,7 +260,9 @@ fn lower(raw: RawDisturbance) -> Result<Disturbance, String> {
                     surface,
                     seconds: check_time(rest_seconds.unwrap_or(3.0), "rest_seconds")?,
                 },
-                (Some(_), None) => return Err("`rest_seconds` goes with `after_resting_at`, not `at`".to_string()),
+                (Some(_), None) => {
+                    return Err("`rest_seconds` goes with `after_resting_at`, not `at`".to_string())
+                }
                 _ => return Err("move-cube needs exactly one of `at` or `after_resting_at`".to_string()),
             };
             Disturbance::MoveCube { cube, to, when }

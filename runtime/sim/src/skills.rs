@@ -43,10 +43,15 @@ impl Run {
         self.reason = None;
         let names: Vec<String> = args
             .iter()
-            .map(|&e| world.object_of(e).map_or_else(|_| "?".to_string(), |o| world.object_name(o).to_string()))
+            .map(|&e| {
+                world.object_of(e).map_or_else(|_| "?".to_string(), |o| world.object_name(o).to_string())
+            })
             .collect();
-        let text =
-            if names.is_empty() { self.label.to_string() } else { format!("{}({})", self.label, names.join(", ")) };
+        let text = if names.is_empty() {
+            self.label.to_string()
+        } else {
+            format!("{}({})", self.label, names.join(", "))
+        };
         world.set_active_skill(Some(self.label));
         world.record(EventKind::SkillStarted, text);
     }
@@ -198,20 +203,23 @@ impl Skill<SimWorld> for Pick {
             }
             // `InHand` turns true at the grasp, so Pick succeeds right then; the arm lifts
             // the cube out in front while the next skill runs.
-            PickPhase::Reaching => {
-                let grasped = world.grasp(self.cube);
-                world.begin_arm(ArmConfig::Carry);
-                match grasped {
-                    Ok(()) => self.run.succeed(world),
-                    Err(reason) => self.run.fail(world, reason),
+            PickPhase::Reaching => match world.grasp(self.cube) {
+                Ok(()) => {
+                    world.set_arm_home(ArmConfig::Carry);
+                    world.begin_arm(ArmConfig::Carry);
+                    self.run.succeed(world)
                 }
-            }
+                Err(reason) => {
+                    world.begin_arm(world.arm_home());
+                    self.run.fail(world, reason)
+                }
+            },
         }
     }
 
     fn cancel(&mut self, world: &mut SimWorld) {
         // Halted before the grasp: the arm comes back from the reach.
-        world.begin_arm(ArmConfig::Carry);
+        world.begin_arm(world.arm_home());
         self.run.cancelled(world);
     }
 
@@ -226,7 +234,9 @@ impl Skill<SimWorld> for Pick {
 enum PlacePhase {
     #[default]
     Lowering,
-    Settling { since: f64 },
+    Settling {
+        since: f64,
+    },
     Failed(String),
 }
 
@@ -246,7 +256,13 @@ pub struct Place {
 
 impl Default for Place {
     fn default() -> Self {
-        Place { run: Run { label: "Place", reason: None }, cube: 0, surface: 0, restore: None, phase: PlacePhase::Lowering }
+        Place {
+            run: Run { label: "Place", reason: None },
+            cube: 0,
+            surface: 0,
+            restore: None,
+            phase: PlacePhase::Lowering,
+        }
     }
 }
 
@@ -270,10 +286,7 @@ impl Skill<SimWorld> for Place {
             let point = world.maybe_place_point(c, s).ok_or("out of reach")?;
             self.cube = c;
             self.surface = s;
-            self.restore = Some(match world.arm_config() {
-                ArmConfig::Tucked => ArmConfig::Tucked,
-                _ => ArmConfig::Carry,
-            });
+            self.restore = Some(world.arm_home());
             world.begin_reach(point);
             Ok(PlacePhase::Lowering)
         })()
@@ -366,6 +379,7 @@ impl Skill<SimWorld> for TuckArm {
         }
         if world.arm_settled() && world.arm_config() == ArmConfig::Tucked {
             world.set_tuck_unacknowledged(false);
+            world.set_arm_home(ArmConfig::Tucked);
             self.run.succeed(world)
         } else if world.battery_empty() {
             self.run.fail(world, "battery empty")
@@ -391,7 +405,9 @@ impl Skill<SimWorld> for TuckArm {
 enum SearchPhase {
     #[default]
     Driving,
-    Looking { since: f64 },
+    Looking {
+        since: f64,
+    },
     Failed(String),
     Done,
 }
@@ -406,7 +422,8 @@ const INSPECT_SECONDS: f64 = 0.5;
 pub struct Search {
     run: Run,
     cube: usize,
-    viewpoints: Vec<Pose2>,
+    /// The tour: a surface and the pose to look at it from.
+    viewpoints: Vec<(usize, Pose2)>,
     next: usize,
     restore: ArmConfig,
     phase: SearchPhase,
@@ -429,7 +446,7 @@ impl Search {
     /// Drive to the next viewpoint, skipping those the base cannot reach now.
     fn drive_to_next(&mut self, world: &mut SimWorld) -> SearchPhase {
         while self.next < self.viewpoints.len() {
-            let goal = self.viewpoints[self.next];
+            let (_, goal) = self.viewpoints[self.next];
             self.next += 1;
             if world.begin_navigation(goal, MOVE_PROFILE).is_ok() {
                 return SearchPhase::Driving;
@@ -443,10 +460,7 @@ impl Skill<SimWorld> for Search {
     fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
         self.run.started(world, args);
         self.next = 0;
-        self.restore = match world.arm_config() {
-            ArmConfig::Tucked => ArmConfig::Tucked,
-            _ => ArmConfig::Carry,
-        };
+        self.restore = world.arm_home();
         self.phase = match world.arg(args, 0) {
             Err(reason) => SearchPhase::Failed(reason),
             Ok(ObjectRef::Surface(_)) => SearchPhase::Failed("Search looks for a cube's marker".to_string()),
@@ -455,19 +469,31 @@ impl Skill<SimWorld> for Search {
                 if world.found(ObjectRef::Cube(c)) {
                     SearchPhase::Done
                 } else {
-                    // Greedy nearest-first tour from where the robot stands.
+                    // Greedy nearest-first tour from where the robot stands: tables not yet
+                    // looked at first, then the others again.
                     let lab = std::sync::Arc::clone(world.lab());
-                    let mut left: Vec<Pose2> = lab.surfaces_with(Role::Fetch).map(|s| lab.viewpoint(s)).collect();
                     let mut from = world.robot_pose().position();
                     self.viewpoints.clear();
-                    while !left.is_empty() {
-                        let (i, _) = left.iter().enumerate().fold((0, f64::INFINITY), |(bi, bd), (i, v)| {
-                            let d = (v.position() - from).norm();
-                            if d < bd - 1e-12 { (i, d) } else { (bi, bd) }
-                        });
-                        let v = left.remove(i);
-                        from = v.position();
-                        self.viewpoints.push(v);
+                    for inspected in [false, true] {
+                        let mut left: Vec<(usize, Pose2)> = lab
+                            .surfaces_with(Role::Fetch)
+                            .filter(|&s| world.was_inspected(s) == inspected)
+                            .map(|s| (s, lab.viewpoint(s)))
+                            .collect();
+                        while !left.is_empty() {
+                            let (i, _) =
+                                left.iter().enumerate().fold((0, f64::INFINITY), |(bi, bd), (i, (_, v))| {
+                                    let d = (v.position() - from).norm();
+                                    if d < bd - 1e-12 {
+                                        (i, d)
+                                    } else {
+                                        (bi, bd)
+                                    }
+                                });
+                            let v = left.remove(i);
+                            from = v.1.position();
+                            self.viewpoints.push(v);
+                        }
                     }
                     self.drive_to_next(world)
                 }
@@ -517,6 +543,9 @@ impl Skill<SimWorld> for Search {
                     return Status::Running;
                 }
                 world.look_for_markers();
+                if let Some(&(surface, _)) = self.next.checked_sub(1).and_then(|i| self.viewpoints.get(i)) {
+                    world.note_inspected(surface);
+                }
                 if world.found(ObjectRef::Cube(self.cube)) {
                     // `Found` is true from this tick: succeed now, the arm folds back meanwhile.
                     world.begin_arm(self.restore);
@@ -571,14 +600,15 @@ impl Default for Recharge {
 fn nearest_with(world: &SimWorld, role: Role) -> Option<usize> {
     let lab = world.lab();
     let here = world.robot_pose().position();
-    lab.surfaces_with(role).fold(None, |best: Option<(usize, f64)>, s| {
-        let d = (lab.approach_pose(s).position() - here).norm();
-        match best {
-            Some((_, bd)) if bd <= d => best,
-            _ => Some((s, d)),
-        }
-    })
-    .map(|(s, _)| s)
+    lab.surfaces_with(role)
+        .fold(None, |best: Option<(usize, f64)>, s| {
+            let d = (lab.approach_pose(s).position() - here).norm();
+            match best {
+                Some((_, bd)) if bd <= d => best,
+                _ => Some((s, d)),
+            }
+        })
+        .map(|(s, _)| s)
 }
 
 impl Skill<SimWorld> for Recharge {

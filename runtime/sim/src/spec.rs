@@ -234,6 +234,9 @@ struct RawCube {
     marker: u32,
 }
 
+/// Longest side of a room, in metres.
+pub const MAX_ROOM_SIDE: f64 = 100.0;
+
 /// Edge of the lab's cubes (5 cm, as in the paper's pick-and-place).
 pub const DEFAULT_CUBE_SIZE: f64 = 0.05;
 
@@ -245,21 +248,30 @@ impl WorldSpec {
 
     /// Parse and check a world file; `origin` names it in messages.
     pub fn from_toml(source: &str, origin: &str) -> Result<WorldSpec, WorldError> {
-        let raw: RawWorld =
-            toml::from_str(source).map_err(|e| FileError::from_toml(origin, source, &e))?;
+        let raw: RawWorld = toml::from_str(source).map_err(|e| FileError::from_toml(origin, source, &e))?;
         let err = |offset: usize, message: String| FileError::at(origin, source, Some(offset), message);
 
         let [room_w, room_d] = raw.room.size;
+        let plain = |message: &str| FileError {
+            origin: origin.to_string(),
+            line: None,
+            message: message.to_string(),
+        };
         if !(room_w > 0.0 && room_d > 0.0 && room_w.is_finite() && room_d.is_finite()) {
-            return Err(FileError {
-                origin: origin.to_string(),
-                line: None,
-                message: "the room size must be two positive numbers".to_string(),
-            });
+            return Err(plain("the room size must be two positive numbers"));
+        }
+        // The planner keeps a 10 cm grid of the floor: bound it.
+        if room_w > MAX_ROOM_SIDE || room_d > MAX_ROOM_SIDE {
+            return Err(plain(&format!("the room may be at most {MAX_ROOM_SIDE} m on a side")));
         }
         let room_size = Point::new(room_w, room_d);
         let wall_thickness = raw.room.wall_thickness.unwrap_or(0.1);
         let wall_height = raw.room.wall_height.unwrap_or(1.2);
+        if !(wall_thickness > 0.0 && wall_thickness <= 2.0 && wall_height > 0.0 && wall_height <= 10.0) {
+            return Err(plain(
+                "the room's wall_thickness (up to 2 m) and wall_height (up to 10 m) must be positive",
+            ));
+        }
 
         let (robot_start, robot_start_line) = match &raw.robot {
             Some(robot) => {
@@ -268,9 +280,8 @@ impl WorldSpec {
             }
             None => (Pose2::new(0.0, 0.0, 0.0), None),
         };
-        let inside_room = |p: Point, margin: f64| {
-            p.x.abs() <= room_w / 2.0 - margin && p.y.abs() <= room_d / 2.0 - margin
-        };
+        let inside_room =
+            |p: Point, margin: f64| p.x.abs() <= room_w / 2.0 - margin && p.y.abs() <= room_d / 2.0 - margin;
         if !inside_room(robot_start.position(), 0.0) {
             return Err(FileError {
                 origin: origin.to_string(),
@@ -296,10 +307,7 @@ impl WorldSpec {
                 return Err(err(offset, format!("{kind} name `{text}` must be letters, digits and `_`")));
             }
             if let Some((_, first)) = names.iter().find(|(n, _)| n == text) {
-                return Err(err(
-                    offset,
-                    format!("duplicate name `{text}` (first used on line {first})"),
-                ));
+                return Err(err(offset, format!("duplicate name `{text}` (first used on line {first})")));
             }
             names.push((text.clone(), line_of(source, offset)));
             Ok(())
@@ -308,22 +316,27 @@ impl WorldSpec {
         let mut walls = Vec::new();
         for wall in &raw.walls {
             claim(&wall.name, "wall")?;
-            let footprint = footprint_of(wall.center, wall.size, wall.yaw)
-                .ok_or_else(|| err(wall.name.span().start, format!("wall `{}` needs a positive size", wall.name.get_ref())))?;
+            let footprint = footprint_of(wall.center, wall.size, wall.yaw).ok_or_else(|| {
+                err(wall.name.span().start, format!("wall `{}` needs a positive size", wall.name.get_ref()))
+            })?;
+            let height = wall.height.unwrap_or(wall_height);
+            if !(height > 0.0 && height <= 10.0) {
+                return Err(err(
+                    wall.name.span().start,
+                    format!("wall `{}` needs a height between 0 and 10 m", wall.name.get_ref()),
+                ));
+            }
             walls.push(Wall {
                 name: wall.name.get_ref().clone(),
                 footprint,
-                height: wall.height.unwrap_or(wall_height),
+                height,
                 line: line_of(source, wall.name.span().start),
             });
         }
 
         let mut surfaces = Vec::new();
-        for (raw_surface, is_station) in raw
-            .tables
-            .iter()
-            .map(|t| (t, false))
-            .chain(raw.stations.iter().map(|s| (s, true)))
+        for (raw_surface, is_station) in
+            raw.tables.iter().map(|t| (t, false)).chain(raw.stations.iter().map(|s| (s, true)))
         {
             let kind = if is_station { "station" } else { "table" };
             claim(&raw_surface.name, kind)?;
@@ -398,10 +411,7 @@ impl WorldSpec {
             if !surfaces.iter().any(|s| s.footprint.contains(position, size / 2.0)) {
                 return Err(err(
                     offset,
-                    format!(
-                        "cube `{name}` at ({}, {}) is on no table or station",
-                        position.x, position.y
-                    ),
+                    format!("cube `{name}` at ({}, {}) is on no table or station", position.x, position.y),
                 ));
             }
             let yaw = raw_cube.yaw.unwrap_or(0.0).to_radians();
@@ -409,7 +419,10 @@ impl WorldSpec {
             if let Some(other) = cubes.iter().find(|c| {
                 Footprint::new(c.position, Point::new(c.size, c.size), c.yaw).overlaps(&footprint, 1e-4)
             }) {
-                return Err(err(offset, format!("cube `{name}` overlaps cube `{}` (line {})", other.name, other.line)));
+                return Err(err(
+                    offset,
+                    format!("cube `{name}` overlaps cube `{}` (line {})", other.name, other.line),
+                ));
             }
             cubes.push(CubeSpec {
                 name,
@@ -464,7 +477,11 @@ impl WorldSpec {
             .surfaces
             .iter()
             .map(|s| s.name.clone())
-            .chain(self.cubes.iter().flat_map(|c| std::iter::once(c.name.clone()).chain(c.aliases.iter().cloned())))
+            .chain(
+                self.cubes
+                    .iter()
+                    .flat_map(|c| std::iter::once(c.name.clone()).chain(c.aliases.iter().cloned())),
+            )
             .collect();
         names.sort();
         names

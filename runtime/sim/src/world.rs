@@ -143,6 +143,9 @@ struct Robot {
     /// TuckArm started a motion it has not yet seen finish: `ArmTucked` waits for it, so the
     /// condition turns true in the same tick the skill succeeds.
     tuck_unacknowledged: bool,
+    /// The configuration the arm rests in between manipulations: Tucked, or Carry after a
+    /// grasp. Place and Search move the arm and bring it back here.
+    arm_home: ArmConfig,
 }
 
 #[derive(Debug)]
@@ -223,6 +226,9 @@ pub struct SimWorld {
     ticks: u64,
     /// Some body moved outside a physics step, so scene queries must refresh first.
     queries_stale: bool,
+    /// Per surface: Search has looked at it since the last time a cube moved off a table
+    /// (a drop, a person), so a later Search goes to the others first.
+    inspected: Vec<bool>,
     active_skill: Option<&'static str>,
     move_starts: u32,
     grasp_attempts: u32,
@@ -256,11 +262,16 @@ impl SimWorld {
     /// Names in the scenario (cubes, tables) are checked against the world here.
     pub fn new(lab: Arc<Lab>, scenario: &Scenario, seed: u64) -> Result<SimWorld, ScenarioError> {
         for entry in &scenario.disturbances {
-            let fail = |message: String| FileError { origin: scenario.origin.clone(), line: entry.line, message };
+            let fail =
+                |message: String| FileError { origin: scenario.origin.clone(), line: entry.line, message };
             let offered = || lab.spec.object_names().join(", ");
             if let Disturbance::MoveCube { cube, to, when } = &entry.disturbance {
                 if lab.spec.maybe_cube(cube).is_none() {
-                    return Err(fail(format!("the world `{}` has no cube `{cube}`; it offers: {}", lab.spec.name, offered())));
+                    return Err(fail(format!(
+                        "the world `{}` has no cube `{cube}`; it offers: {}",
+                        lab.spec.name,
+                        offered()
+                    )));
                 }
                 if to != "any" && lab.spec.maybe_surface(to).is_none() {
                     return Err(fail(format!(
@@ -329,7 +340,12 @@ impl SimWorld {
 
         let robot = Robot {
             pose: spec.robot_start,
-            arm: Arm { from: ArmConfig::Tucked.gripper(), target: ArmConfig::Tucked, elapsed: 0.0, duration: 0.0 },
+            arm: Arm {
+                from: ArmConfig::Tucked.gripper(),
+                target: ArmConfig::Tucked,
+                elapsed: 0.0,
+                duration: 0.0,
+            },
             base: Base::Idle,
             held: None,
             battery: spec.battery.initial,
@@ -340,8 +356,10 @@ impl SimWorld {
             drop_after: None,
             needs_charge: spec.battery.initial < spec.battery.low,
             tuck_unacknowledged: false,
+            arm_home: ArmConfig::Tucked,
         };
-        let stats = RunStats { battery_final: robot.battery, battery_min: robot.battery, ..RunStats::default() };
+        let stats =
+            RunStats { battery_final: robot.battery, battery_min: robot.battery, ..RunStats::default() };
         let mut world = SimWorld {
             lab: Arc::clone(&lab),
             physics,
@@ -361,6 +379,7 @@ impl SimWorld {
             time: 0.0,
             ticks: 0,
             queries_stale: true,
+            inspected: vec![false; lab.spec.surfaces.len()],
             active_skill: None,
             move_starts: 0,
             grasp_attempts: 0,
@@ -400,7 +419,11 @@ impl SimWorld {
             bindings.push(object);
         }
         if !unknown.is_empty() {
-            return Err(BindError { world: self.lab.spec.name.clone(), unknown, offered: self.lab.spec.object_names() });
+            return Err(BindError {
+                world: self.lab.spec.name.clone(),
+                unknown,
+                offered: self.lab.spec.object_names(),
+            });
         }
         self.bindings = bindings;
         Ok((0..names.len()).map(|i| EntityId(i as u32)).collect())
@@ -409,7 +432,9 @@ impl SimWorld {
     /// The object called `name` (a table, a station, a cube or a cube's alias).
     pub fn maybe_object(&self, name: &str) -> Option<ObjectRef> {
         let spec = &self.lab.spec;
-        spec.maybe_surface(name).map(ObjectRef::Surface).or_else(|| spec.maybe_cube(name).map(ObjectRef::Cube))
+        spec.maybe_surface(name)
+            .map(ObjectRef::Surface)
+            .or_else(|| spec.maybe_cube(name).map(ObjectRef::Cube))
     }
 
     pub(crate) fn object_of(&self, entity: EntityId) -> Result<ObjectRef, String> {
@@ -479,9 +504,11 @@ impl SimWorld {
     pub fn surface_under_cube(&self, c: usize) -> Option<usize> {
         let [x, y, z] = self.cube_position(c);
         let half = self.cubes[c].size / 2.0;
-        self.lab.spec.surfaces.iter().position(|s| {
-            s.footprint.contains(Point::new(x, y), 0.0) && (z - half - s.height).abs() <= half
-        })
+        self.lab
+            .spec
+            .surfaces
+            .iter()
+            .position(|s| s.footprint.contains(Point::new(x, y), 0.0) && (z - half - s.height).abs() <= half)
     }
 
     fn cube_on_floor(&self, c: usize) -> bool {
@@ -499,7 +526,10 @@ impl SimWorld {
                 match self.surface_under_cube(c) {
                     Some(s) => Ok(self.lab.pose_facing_on_surface(s, self.cube_point(c))),
                     None if self.cube_on_floor(c) => Ok(self.lab.pose_facing_on_floor(self.cube_point(c))),
-                    None => Err(format!("`{}` is not lying anywhere the robot can reach", self.lab.spec.cubes[c].name)),
+                    None => Err(format!(
+                        "`{}` is not lying anywhere the robot can reach",
+                        self.lab.spec.cubes[c].name
+                    )),
                 }
             }
         }
@@ -514,7 +544,10 @@ impl SimWorld {
             return false;
         }
         if let ObjectRef::Surface(s) = object {
-            if self.docked() && self.lab.spec.surfaces[s].role == Role::Dock && self.robot.pose.is_near(&self.lab.dock_pose(s), POSITION_TOLERANCE, YAW_TOLERANCE) {
+            if self.docked()
+                && self.lab.spec.surfaces[s].role == Role::Dock
+                && self.robot.pose.is_near(&self.lab.dock_pose(s), POSITION_TOLERANCE, YAW_TOLERANCE)
+            {
                 return true;
             }
         }
@@ -549,8 +582,19 @@ impl SimWorld {
         self.robot.docked
     }
 
+    /// `ArmTucked`: the arm's resting configuration is the tucked one (TuckArm has finished
+    /// and no grasp has brought it out since). A Place or a Search from a tucked arm moves it
+    /// and brings it back, so they do not falsify it — Place may require a tucked arm.
     pub fn arm_tucked(&self) -> bool {
-        self.robot.arm.settled() && self.robot.arm.target == ArmConfig::Tucked && !self.robot.tuck_unacknowledged
+        self.robot.arm_home == ArmConfig::Tucked && !self.robot.tuck_unacknowledged
+    }
+
+    pub(crate) fn arm_home(&self) -> ArmConfig {
+        self.robot.arm_home
+    }
+
+    pub(crate) fn set_arm_home(&mut self, home: ArmConfig) {
+        self.robot.arm_home = home;
     }
 
     pub(crate) fn set_tuck_unacknowledged(&mut self, pending: bool) {
@@ -592,7 +636,8 @@ impl SimWorld {
         let s = self.shoulder_world();
         let local = self.robot.pose.to_local(Point::new(p[0], p[1]));
         let d = ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2) + (p[2] - s[2]).powi(2)).sqrt();
-        let in_front = local.x > SHOULDER[0] - 0.05 && local.y.abs() <= (local.x - SHOULDER[0] + 0.05) * 1.8 + 0.1;
+        let in_front =
+            local.x > SHOULDER[0] - 0.05 && local.y.abs() <= (local.x - SHOULDER[0] + 0.05) * 1.8 + 0.1;
         d <= REACH && in_front && p[2] >= 0.0 && p[2] <= 1.4
     }
 
@@ -624,7 +669,12 @@ impl SimWorld {
 
     /// Summary numbers so far.
     pub fn stats(&self) -> RunStats {
-        RunStats { sim_time: self.time, ticks: self.ticks, battery_final: self.robot.battery, ..self.stats.clone() }
+        RunStats {
+            sim_time: self.time,
+            ticks: self.ticks,
+            battery_final: self.robot.battery,
+            ..self.stats.clone()
+        }
     }
 
     pub fn recorder(&self) -> &Recorder {
@@ -776,7 +826,8 @@ impl SimWorld {
     pub(crate) fn begin_arm(&mut self, config: ArmConfig) {
         let from = self.robot.arm.gripper();
         let to = config.gripper();
-        let distance = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2) + (to[2] - from[2]).powi(2)).sqrt();
+        let distance =
+            ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2) + (to[2] - from[2]).powi(2)).sqrt();
         let duration = if config == self.robot.arm.target && self.robot.arm.settled() {
             0.0
         } else {
@@ -806,7 +857,10 @@ impl SimWorld {
         self.grasp_attempts += 1;
         let gripper = self.gripper_position();
         let cube = self.cube_position(c);
-        let miss = ((gripper[0] - cube[0]).powi(2) + (gripper[1] - cube[1]).powi(2) + (gripper[2] - cube[2]).powi(2)).sqrt();
+        let miss = ((gripper[0] - cube[0]).powi(2)
+            + (gripper[1] - cube[1]).powi(2)
+            + (gripper[2] - cube[2]).powi(2))
+        .sqrt();
         if miss > 0.05 {
             self.stats.grasp_failures += 1;
             return Err("grasp missed: the cube moved".to_string());
@@ -829,7 +883,10 @@ impl SimWorld {
         if slip {
             self.stats.grasp_failures += 1;
             self.stats.disturbances += 1;
-            self.record(EventKind::Disturbance, format!("grasp of `{}` slipped", self.lab.spec.cubes[c].name));
+            self.record(
+                EventKind::Disturbance,
+                format!("grasp of `{}` slipped", self.lab.spec.cubes[c].name),
+            );
             return Err("grasp slipped".to_string());
         }
         self.attach(c);
@@ -844,7 +901,9 @@ impl SimWorld {
         let carry_number = self.carries;
         self.robot.drop_after = None;
         for i in 0..self.disturbances.len() {
-            if let Disturbance::DropCube { after_carrying, nth, probability } = self.disturbances[i].disturbance {
+            if let Disturbance::DropCube { after_carrying, nth, probability } =
+                self.disturbances[i].disturbance
+            {
                 let hit = match (nth, probability) {
                     (Some(k), _) => k == carry_number && !self.disturbances[i].fired,
                     (None, Some(p)) => self.rng.next_f64() < p,
@@ -895,7 +954,9 @@ impl SimWorld {
                 let z = s.height + size / 2.0 + 0.0005;
                 let point = [p.x, p.y, z];
                 let crowded = (0..self.cubes.len()).any(|o| {
-                    o != c && (self.cube_point(o) - p).norm() < spacing * 0.9 && self.cube_position(o)[2] > s.height
+                    o != c
+                        && (self.cube_point(o) - p).norm() < spacing * 0.9
+                        && self.cube_position(o)[2] > s.height
                 });
                 if crowded || !self.within_reach(point) {
                     continue;
@@ -912,6 +973,14 @@ impl SimWorld {
     /// Look with the wrist camera: every cube whose marker is in the field of view and not
     /// hidden behind something (a ray from the camera hits that cube first) is found.
     /// Returns the cubes found by this look.
+    pub(crate) fn was_inspected(&self, surface: usize) -> bool {
+        self.inspected[surface]
+    }
+
+    pub(crate) fn note_inspected(&mut self, surface: usize) {
+        self.inspected[surface] = true;
+    }
+
     pub(crate) fn look_for_markers(&mut self) -> Vec<usize> {
         if self.queries_stale {
             self.physics.detect_collisions(&(), &());
@@ -1009,9 +1078,11 @@ impl SimWorld {
         }
 
         // Physics only while some cube is awake: a sleeping scene cannot change.
-        let awake = self.cubes.iter().enumerate().any(|(i, c)| {
-            self.robot.held != Some(i) && !self.physics.bodies[c.body].is_sleeping()
-        });
+        let awake = self
+            .cubes
+            .iter()
+            .enumerate()
+            .any(|(i, c)| self.robot.held != Some(i) && !self.physics.bodies[c.body].is_sleeping());
         if awake {
             for _ in 0..SUBSTEPS {
                 self.physics.step();
@@ -1081,7 +1152,8 @@ impl SimWorld {
         let yaw = self.robot.pose.yaw + yaw_error.clamp(-max_turn, max_turn);
         let goal = drive.goal;
         self.robot.pose = Pose2::new(position.x, position.y, yaw);
-        if drive.next >= drive.waypoints.len() && self.robot.pose.is_near(&goal, ARRIVE_POSITION, ARRIVE_YAW) {
+        if drive.next >= drive.waypoints.len() && self.robot.pose.is_near(&goal, ARRIVE_POSITION, ARRIVE_YAW)
+        {
             self.robot.pose = Pose2::new(goal.x, goal.y, goal.yaw);
             self.robot.base = Base::Arrived;
         }
@@ -1122,13 +1194,17 @@ impl SimWorld {
         for p in due {
             let f = p.footprint;
             let collider = self.physics.colliders.insert(
-                ColliderBuilder::cuboid(f.half.x as f32, f.half.y as f32, 0.85).position(yaw_pose(f.center.x, f.center.y, 0.85, f.yaw)),
+                ColliderBuilder::cuboid(f.half.x as f32, f.half.y as f32, 0.85)
+                    .position(yaw_pose(f.center.x, f.center.y, 0.85, f.yaw)),
             );
             self.obstacles.push(ObstacleBody { footprint: f, collider, until: time + p.duration });
             self.obstacle_version += 1;
             self.queries_stale = true;
             self.stats.disturbances += 1;
-            self.record(EventKind::Disturbance, format!("an obstacle blocks ({:.2}, {:.2})", f.center.x, f.center.y));
+            self.record(
+                EventKind::Disturbance,
+                format!("an obstacle blocks ({:.2}, {:.2})", f.center.x, f.center.y),
+            );
         }
         let (gone, stay): (Vec<_>, Vec<_>) =
             std::mem::take(&mut self.obstacles).into_iter().partition(|o| o.until <= time + 1e-9);
@@ -1183,7 +1259,9 @@ impl SimWorld {
     fn apply_carry_disturbances(&mut self) {
         let carried = self.robot.carried;
         for i in 0..self.disturbances.len() {
-            if let Disturbance::BatteryLevel { level, when: BatteryWhen::AfterCarrying(d) } = self.disturbances[i].disturbance {
+            if let Disturbance::BatteryLevel { level, when: BatteryWhen::AfterCarrying(d) } =
+                self.disturbances[i].disturbance
+            {
                 if !self.disturbances[i].fired && carried >= d {
                     self.disturbances[i].fired = true;
                     self.set_battery(level);
@@ -1193,6 +1271,7 @@ impl SimWorld {
         if self.robot.drop_after.is_some_and(|d| carried >= d) {
             if let Some(c) = self.release() {
                 self.stats.drops += 1;
+                self.inspected.iter_mut().for_each(|i| *i = false);
                 self.stats.disturbances += 1;
                 let text = format!("`{}` slipped from the gripper", self.lab.spec.cubes[c].name);
                 self.record(EventKind::Disturbance, text);
@@ -1208,7 +1287,9 @@ impl SimWorld {
             if let Disturbance::MoveCube { cube, to, when: MoveWhen::AfterRestingAt { surface, seconds } } =
                 self.disturbances[i].disturbance.clone()
             {
-                let (Some(c), Some(s)) = (self.lab.spec.maybe_cube(&cube), self.lab.spec.maybe_surface(&surface)) else {
+                let (Some(c), Some(s)) =
+                    (self.lab.spec.maybe_cube(&cube), self.lab.spec.maybe_surface(&surface))
+                else {
                     continue;
                 };
                 if matches!(self.cubes[c].resting_since, Some((on, since)) if on == s && self.time - since >= seconds - 1e-9)
@@ -1229,7 +1310,8 @@ impl SimWorld {
         }
         let target = if to == "any" {
             let current = self.surface_under_cube(c);
-            let tables: Vec<usize> = self.lab.surfaces_with(Role::Fetch).filter(|&s| Some(s) != current).collect();
+            let tables: Vec<usize> =
+                self.lab.surfaces_with(Role::Fetch).filter(|&s| Some(s) != current).collect();
             if tables.is_empty() {
                 return false;
             }
@@ -1243,7 +1325,11 @@ impl SimWorld {
         let s = &self.lab.spec.surfaces[target];
         let size = self.cubes[c].size;
         // The middle of the top, or the first free spot along the long axis.
-        let along = if s.footprint.half.x >= s.footprint.half.y { Point::new(1.0, 0.0) } else { Point::new(0.0, 1.0) };
+        let along = if s.footprint.half.x >= s.footprint.half.y {
+            Point::new(1.0, 0.0)
+        } else {
+            Point::new(0.0, 1.0)
+        };
         let reach = s.footprint.half.x.max(s.footprint.half.y) - size;
         let mut spot = s.footprint.center;
         for k in 0..20 {
@@ -1263,6 +1349,7 @@ impl SimWorld {
         body.wake_up(true);
         self.cubes[c].resting_since = None;
         self.queries_stale = true;
+        self.inspected.iter_mut().for_each(|i| *i = false);
         self.stats.disturbances += 1;
         let text = format!("a person puts `{}` on `{}`", self.lab.spec.cubes[c].name, s.name);
         self.record(EventKind::Disturbance, text);
@@ -1291,10 +1378,12 @@ impl World for SimWorld {
         Some(match name {
             "RobotAt" => unary(SimWorld::robot_at),
             "InHand" => unary(SimWorld::in_hand),
-            "ObjectAt" => Box::new(|w: &SimWorld, args: &[EntityId]| match (w.arg(args, 0), w.arg(args, 1)) {
-                (Ok(o), Ok(at)) => w.object_at(o, at),
-                _ => false,
-            }),
+            "ObjectAt" => {
+                Box::new(|w: &SimWorld, args: &[EntityId]| match (w.arg(args, 0), w.arg(args, 1)) {
+                    (Ok(o), Ok(at)) => w.object_at(o, at),
+                    _ => false,
+                })
+            }
             "Found" => unary(SimWorld::found),
             "BatteryOk" => Box::new(|w: &SimWorld, _: &[EntityId]| w.battery_ok()),
             "Docked" => Box::new(|w: &SimWorld, _: &[EntityId]| w.docked()),
@@ -1322,12 +1411,12 @@ impl World for SimWorld {
                     Disturbance::BatteryLevel { when: BatteryWhen::At(_), .. } => true,
                     Disturbance::Emergency { .. } => true,
                     Disturbance::MoveCube { when: MoveWhen::At(_), .. } => true,
-                    Disturbance::MoveCube { cube, when: MoveWhen::AfterRestingAt { surface, .. }, .. } => {
-                        match (self.lab.spec.maybe_cube(cube), self.lab.spec.maybe_surface(surface)) {
-                            (Some(c), Some(s)) => self.cubes[c].resting_since.is_some_and(|(on, _)| on == s),
-                            _ => false,
-                        }
-                    }
+                    Disturbance::MoveCube {
+                        cube, when: MoveWhen::AfterRestingAt { surface, .. }, ..
+                    } => match (self.lab.spec.maybe_cube(cube), self.lab.spec.maybe_surface(surface)) {
+                        (Some(c), Some(s)) => self.object_at(ObjectRef::Cube(c), ObjectRef::Surface(s)),
+                        _ => false,
+                    },
                     _ => false,
                 }
         })

@@ -30,7 +30,8 @@ fn examples() -> Vec<Example> {
             continue;
         }
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
-        let analysis = policyc_sema::analyze(&file, &text, &policyc_sema::Stdlib, policyc_sema::Options::default());
+        let analysis =
+            policyc_sema::analyze(&file, &text, &policyc_sema::Stdlib, policyc_sema::Options::default());
         assert!(!analysis.has_errors(), "{file}: {:?}", analysis.diagnostics);
         for (task, bt) in analysis.model.tasks.iter().zip(&analysis.bts) {
             let bt = bt.clone().unwrap_or_else(|| panic!("{file}: task {} has no BT", task.name));
@@ -42,7 +43,10 @@ fn examples() -> Vec<Example> {
 }
 
 fn example(prefix: &str) -> Example {
-    examples().into_iter().find(|e| e.name.starts_with(prefix)).unwrap_or_else(|| panic!("no example {prefix}"))
+    examples()
+        .into_iter()
+        .find(|e| e.name.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no example {prefix}"))
 }
 
 fn config() -> RunConfig {
@@ -50,7 +54,13 @@ fn config() -> RunConfig {
 }
 
 /// Run `example` compiled to `target` in the lab under `scenario`.
-fn run_in_lab(lab: &Arc<Lab>, example: &Example, target: &str, scenario: &str, seed: u64) -> (RunSummary, SimWorld, MemoryTrace) {
+fn run_in_lab(
+    lab: &Arc<Lab>,
+    example: &Example,
+    target: &str,
+    scenario: &str,
+    seed: u64,
+) -> (RunSummary, SimWorld, MemoryTrace) {
     let scenario = Scenario::named(scenario).expect("scenario");
     let mut world = SimWorld::new(Arc::clone(lab), &scenario, seed).expect("world");
     world.bind(&example.model).unwrap_or_else(|e| panic!("{}: {e}", example.name));
@@ -96,7 +106,11 @@ fn every_example_reaches_its_goal_on_every_target_in_the_nominal_scenario() {
                 summary.time
             );
             assert!(summary.time > 5.0, "{}: {target}: the robot took time", example.name);
-            assert_eq!(summary.skill_failures, 0, "{}: {target}: nothing fails in the nominal run", example.name);
+            assert_eq!(
+                summary.skill_failures, 0,
+                "{}: {target}: nothing fails in the nominal run",
+                example.name
+            );
             assert!(world.stats().distance_driven > 1.0);
         }
     }
@@ -110,7 +124,10 @@ fn reactive_targets_recover_from_each_disturbance_and_the_sequential_fsm_does_no
         for target in ["bt", "fsm", "hfsm"] {
             let (summary, _, _) = run_in_lab(&lab, &fetch, target, scenario, 0);
             assert!(summary.is_success(), "{scenario}: {target}: {:?} {}", summary.outcome, summary.reason);
-            assert!(summary.recoveries >= 1 || scenario == "cube-dropped", "{scenario}: {target}: {summary:?}");
+            assert!(
+                summary.recoveries >= 1 || scenario == "cube-dropped",
+                "{scenario}: {target}: {summary:?}"
+            );
         }
         let (summary, _, _) = run_in_lab(&lab, &fetch, "seq-fsm", scenario, 0);
         assert_eq!(summary.outcome, Outcome::Failure, "{scenario}: seq-fsm: {}", summary.reason);
@@ -126,7 +143,11 @@ fn with_a_recharge_behaviour_a_battery_drop_in_transport_is_handled() {
         let (summary, world, _) = run_in_lab(&lab, &recharge, target, "battery-drain", 0);
         assert!(summary.is_success(), "{target}: {:?} {}", summary.outcome, summary.reason);
         assert_eq!(world.stats().recharges, 1, "{target}");
-        assert!(summary.skills.get("Recharge").is_some_and(|c| c.successes >= 1), "{target}: {:?}", summary.skills);
+        assert!(
+            summary.skills.get("Recharge").is_some_and(|c| c.successes >= 1),
+            "{target}: {:?}",
+            summary.skills
+        );
     }
 }
 
@@ -137,7 +158,11 @@ fn after_the_cube_is_moved_back_the_bt_fetches_it_again_and_the_fsm_has_ended() 
     let (bt, world, _) = run_in_lab(&lab, &fetch, "bt", "cube-moved-after-done", 0);
     assert!(bt.is_success(), "{:?} {}", bt.outcome, bt.reason);
     assert_eq!(bt.skills.get("Pick(cube)").map(|c| c.successes), Some(2), "fetched twice: {:?}", bt.skills);
-    assert!(world.recorder().events.iter().any(|e| e.text.contains("a person puts `cube1` on `fetch_table2`")));
+    assert!(world
+        .recorder()
+        .events
+        .iter()
+        .any(|e| e.text.contains("a person puts `cube1` on `fetch_table2`")));
     let (fsm, _, _) = run_in_lab(&lab, &fetch, "fsm", "cube-moved-after-done", 0);
     assert_eq!(fsm.outcome, Outcome::Success, "the FSM reached SUCCESS before the person came");
     assert_eq!(fsm.skills.get("Pick(cube)").map(|c| c.successes), Some(1));
@@ -145,10 +170,12 @@ fn after_the_cube_is_moved_back_the_bt_fetches_it_again_and_the_fsm_has_ended() 
 
 /// The JSONL trace of one run, as `--trace` writes it.
 fn jsonl_trace(lab: &Arc<Lab>, example: &Example, scenario: &str, seed: u64) -> Vec<u8> {
-    let mut world = SimWorld::new(Arc::clone(lab), &Scenario::named(scenario).expect("scenario"), seed).expect("world");
+    let mut world =
+        SimWorld::new(Arc::clone(lab), &Scenario::named(scenario).expect("scenario"), seed).expect("world");
     world.bind(&example.model).expect("bound");
     let mut trace = policyc_runtime::JsonlTrace::new(Vec::new());
-    let summary = run(&Policy::Bt(&example.bt), &example.model, &mut world, &config(), &mut trace).expect("runs");
+    let summary =
+        run(&Policy::Bt(&example.bt), &example.model, &mut world, &config(), &mut trace).expect("runs");
     assert!(summary.is_success(), "{}", summary.reason);
     trace.finish().expect("in memory")
 }
@@ -172,4 +199,37 @@ fn the_same_seed_gives_the_same_trace_twice() {
     assert_eq!(format!("{:?}", trace_a.events), format!("{:?}", trace_b.events));
     assert_eq!(world_a.state_digest(), world_b.state_digest());
     assert_eq!(world_a.recorder().path, world_b.recorder().path);
+}
+
+#[test]
+fn the_emergency_stop_shuts_the_robot_down_and_the_task_resumes_after_release() {
+    let lab = lab();
+    let example = example("emergency_stop.pol");
+    for target in ["bt", "fsm", "hfsm"] {
+        let (summary, world, _) = run_in_lab(&lab, &example, target, "emergency", 0);
+        assert!(summary.is_success(), "{target}: {:?} {}", summary.outcome, summary.reason);
+        assert_eq!(
+            summary.skills.get("ShutDown").map(|c| c.successes),
+            Some(1),
+            "{target}: {:?}",
+            summary.skills
+        );
+        assert!(summary.preemptions >= 1, "{target}: the running skill was stopped for the emergency");
+        assert!(world.recorder().events.iter().any(|e| e.text == "emergency stop released"), "{target}");
+    }
+}
+
+#[test]
+fn the_five_cube_task_searches_fetches_every_cube_and_docks() {
+    let lab = lab();
+    let example = example("five_cubes.pol");
+    let (summary, world, _) = run_in_lab(&lab, &example, "bt", "nominal", 0);
+    assert!(summary.is_success(), "{}", summary.reason);
+    let spec = &world.lab().spec;
+    let delivery = spec.maybe_surface("delivery").expect("delivery");
+    for c in 0..spec.cubes.len() {
+        assert_eq!(world.surface_under_cube(c), Some(delivery), "{} delivered", spec.cubes[c].name);
+    }
+    assert!(world.docked());
+    assert!(summary.skills.keys().any(|k| k.starts_with("Search(")), "{:?}", summary.skills);
 }

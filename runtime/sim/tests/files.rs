@@ -106,7 +106,13 @@ fn overlapping_bodies_are_refused() {
     );
     let message = world_error(&source);
     let line = line_of(&source, "name = \"crowding\"");
-    assert_eq!(message, format!("bad.toml:{line}: `crowding` overlaps `table` (line {})", line_of(&source, "name = \"table\"")));
+    assert_eq!(
+        message,
+        format!(
+            "bad.toml:{line}: `crowding` overlaps `table` (line {})",
+            line_of(&source, "name = \"table\"")
+        )
+    );
 }
 
 #[test]
@@ -141,7 +147,13 @@ fn duplicate_names_are_refused() {
     let source = SMALL.replace("name = \"box\"", "name = \"table\"");
     let message = world_error(&source);
     let line = line_of(&source, "name = \"table\"\nposition");
-    assert_eq!(message, format!("bad.toml:{line}: duplicate name `table` (first used on line {})", line_of(&source, "name = \"table\"")));
+    assert_eq!(
+        message,
+        format!(
+            "bad.toml:{line}: duplicate name `table` (first used on line {})",
+            line_of(&source, "name = \"table\"")
+        )
+    );
 }
 
 #[test]
@@ -149,7 +161,10 @@ fn a_robot_starting_inside_a_table_is_refused() {
     let source = SMALL.replace("start = [0.0, 0.0, 0.0]", "start = [0.0, 1.8, 0.0]");
     let message = world_error(&source);
     let line = line_of(&source, "start =");
-    assert!(message.starts_with(&format!("bad.toml:{line}: the robot's start (0, 1.8) is too close")), "{message}");
+    assert!(
+        message.starts_with(&format!("bad.toml:{line}: the robot's start (0, 1.8) is too close")),
+        "{message}"
+    );
 }
 
 #[test]
@@ -176,7 +191,8 @@ fn bad_battery_parameters_are_refused() {
 
 #[test]
 fn world_spec_errors_come_before_the_grid_is_built() {
-    let err = WorldSpec::from_toml("[room]\nsize = [0.0, 3.0]\n", "tiny.toml").expect_err("a room of no size");
+    let err =
+        WorldSpec::from_toml("[room]\nsize = [0.0, 3.0]\n", "tiny.toml").expect_err("a room of no size");
     assert_eq!(err.to_string(), "tiny.toml: the room size must be two positive numbers");
 }
 
@@ -188,8 +204,14 @@ fn unknown_entity_names_are_listed_with_what_the_world_offers() {
     let err = world.bind_names(&["cube", "kitchen", "fridge"]).expect_err("two unknown names");
     let message = err.to_string();
     assert_eq!(err.unknown, vec!["kitchen".to_string(), "fridge".to_string()]);
-    assert!(message.starts_with("the world `lab` has no object named `kitchen`, `fridge`; it offers: "), "{message}");
-    assert!(message.contains("cube1") && message.contains("delivery") && message.contains("inspection_table"), "{message}");
+    assert!(
+        message.starts_with("the world `lab` has no object named `kitchen`, `fridge`; it offers: "),
+        "{message}"
+    );
+    assert!(
+        message.contains("cube1") && message.contains("delivery") && message.contains("inspection_table"),
+        "{message}"
+    );
     let ids = world.bind_names(&["cube", "delivery"]).expect("known names");
     assert_eq!(ids.len(), 2);
 }
@@ -241,6 +263,21 @@ duration = 4.0
 }
 
 #[test]
+fn the_documented_scenario_file_parses_and_fits_the_lab() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/every-disturbance.toml");
+    let source = std::fs::read_to_string(path).expect("the file is there");
+    let scenario = Scenario::from_toml(&source, "every-disturbance.toml").expect("valid");
+    assert_eq!(scenario.disturbances.len(), 6);
+    let kinds: Vec<String> = scenario
+        .disturbances
+        .iter()
+        .map(|d| format!("{:?}", d.disturbance).split([' ', '{']).next().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(kinds, ["BlockTarget", "GraspSlip", "DropCube", "BatteryLevel", "MoveCube", "Emergency"]);
+    SimWorld::new(Lab::default_lab().expect("lab"), &scenario, 0).expect("its names are the lab's");
+}
+
+#[test]
 fn unknown_disturbance_kind_is_reported_on_its_line() {
     let source = "name = \"x\"\n\n[[disturbance]]\nkind = \"earthquake\"\nat = 3.0\n";
     let message = scenario_error(source);
@@ -265,7 +302,10 @@ fn unknown_top_level_key_in_a_scenario_is_reported_on_its_line() {
     let source = "name = \"x\"\nseed = 3\n";
     assert_eq!(
         scenario_error(source).lines().next().map(str::to_string),
-        Some("bad-scenario.toml:2: unknown field `seed`, expected one of `name`, `description`, `disturbance`".to_string())
+        Some(
+            "bad-scenario.toml:2: unknown field `seed`, expected one of `name`, `description`, `disturbance`"
+                .to_string()
+        )
     );
 }
 
@@ -285,10 +325,40 @@ fn contradictory_triggers_are_refused_with_the_disturbance_line() {
 
 #[test]
 fn a_scenario_naming_a_cube_the_world_lacks_is_refused_when_the_run_starts() {
-    let source = "\n[[disturbance]]\nkind = \"move-cube\"\ncube = \"ball\"\nto = \"fetch_table2\"\nat = 4.0\n";
+    let source =
+        "\n[[disturbance]]\nkind = \"move-cube\"\ncube = \"ball\"\nto = \"fetch_table2\"\nat = 4.0\n";
     let scenario = Scenario::from_toml(source, "move.toml").expect("well-formed");
     let lab = Lab::default_lab().expect("lab");
     let err = SimWorld::new(lab, &scenario, 0).expect_err("no cube `ball` in the lab");
     let message = err.to_string();
     assert!(message.starts_with("move.toml:2: the world `lab` has no cube `ball`; it offers: "), "{message}");
+}
+
+#[test]
+fn worlds_and_scenarios_load_by_name_or_path() {
+    assert_eq!(policyc_sim::load_lab("lab").expect("embedded").spec.name, "lab");
+    let dir = std::env::temp_dir().join(format!("policyc-sim-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let world_path = dir.join("small.toml");
+    std::fs::write(&world_path, SMALL).expect("written");
+    let path = world_path.to_string_lossy().to_string();
+    assert_eq!(policyc_sim::load_lab(&path).expect("a file").spec.name, "small");
+    let missing = policyc_sim::load_lab("no/such/world.toml").expect_err("missing");
+    assert!(missing.to_string().starts_with("no/such/world.toml: cannot read the world file"), "{missing}");
+
+    assert_eq!(policyc_sim::load_scenario("emergency").expect("named").name, "emergency");
+    let unknown = policyc_sim::load_scenario("sunny").expect_err("unknown");
+    assert_eq!(
+        unknown.to_string(),
+        format!(
+            "--scenario: unknown scenario `sunny`; the named scenarios are {}, or give a .toml file",
+            NAMED_SCENARIOS.join(", ")
+        )
+    );
+    let scenario_path = dir.join("slip.toml");
+    std::fs::write(&scenario_path, "[[disturbance]]\nkind = \"grasp-slip\"\n").expect("written");
+    let loaded = policyc_sim::load_scenario(&scenario_path.to_string_lossy()).expect("a file");
+    assert_eq!(loaded.disturbances.len(), 1);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(policyc_sim::ticks_for(12.05), 121);
 }

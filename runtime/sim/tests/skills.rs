@@ -64,7 +64,11 @@ impl Lab1 {
         assert_eq!(self.run("MoveTo", &[cube]), (Status::Success, None), "MoveTo({cube})");
         assert_eq!(self.run("Pick", &[cube]), (Status::Success, None), "Pick({cube})");
         assert_eq!(self.run("MoveTo", &["delivery"]), (Status::Success, None), "MoveTo(delivery)");
-        assert_eq!(self.run("Place", &[cube, "delivery"]), (Status::Success, None), "Place({cube}, delivery)");
+        assert_eq!(
+            self.run("Place", &[cube, "delivery"]),
+            (Status::Success, None),
+            "Place({cube}, delivery)"
+        );
     }
 }
 
@@ -104,7 +108,10 @@ fn paths_go_around_the_partition() {
     let partition = lab.world.lab().spec.walls[0].footprint;
     for sample in &lab.world.recorder().path {
         let p = nalgebra::Vector2::new(sample.x, sample.y);
-        assert!(partition.distance(p) >= policyc_sim::nav::ROBOT_RADIUS - 1e-6, "the base hits the partition at {p:?}");
+        assert!(
+            partition.distance(p) >= policyc_sim::nav::ROBOT_RADIUS - 1e-6,
+            "the base hits the partition at {p:?}"
+        );
     }
     // The straight line is 2.55 m; around the partition's end it is longer.
     assert!(lab.world.stats().distance_driven > 3.0, "{:?}", lab.world.stats());
@@ -143,7 +150,14 @@ fn pick_then_place_delivers_the_cube() {
     assert!(!lab.holds("ObjectAt", &["cube", "fetch_table1"]));
     let [_, _, z] = lab.world.cube_position(0);
     assert!((z - 0.625).abs() < 0.005, "the cube rests on the 0.6 m station top, z = {z}");
+    // Physics settles it from there: ObjectAt holds at every tick, with no flicker.
+    for _ in 0..30 {
+        lab.world.advance();
+        assert!(lab.holds("ObjectAt", &["cube", "delivery"]), "at {:.1} s", lab.world.time());
+    }
     assert!(lab.world.stats().physics_steps > 0, "the release was simulated");
+    let [_, _, settled] = lab.world.cube_position(0);
+    assert!((settled - 0.625).abs() < 0.002, "settled on the top, z = {settled}");
 }
 
 #[test]
@@ -162,7 +176,11 @@ fn pick_out_of_reach_fails_with_a_reason() {
     let mut lab = Lab1::new("nominal", 0);
     assert_eq!(lab.run("Pick", &["cube"]), (Status::Failure, Some("out of reach".to_string())));
     assert_eq!(lab.run("MoveTo", &["cube2"]), OK);
-    assert_eq!(lab.run("Pick", &["cube"]), (Status::Failure, Some("out of reach".to_string())), "wrong table");
+    assert_eq!(
+        lab.run("Pick", &["cube"]),
+        (Status::Failure, Some("out of reach".to_string())),
+        "wrong table"
+    );
     assert_eq!(
         lab.run("Place", &["cube2", "delivery"]),
         (Status::Failure, Some("not holding `cube2`".to_string()))
@@ -441,7 +459,8 @@ fn robot_at_has_a_tolerance() {
     let mut lab = Lab1::new("nominal", 0);
     assert_eq!(lab.run("MoveTo", &["fetch_table2"]), OK);
     let pose = lab.world.robot_pose();
-    let target = lab.world.target_pose(lab.world.maybe_object("fetch_table2").expect("object")).expect("pose");
+    let target =
+        lab.world.target_pose(lab.world.maybe_object("fetch_table2").expect("object")).expect("pose");
     assert!((pose.position() - target.position()).norm() < POSITION_TOLERANCE);
 }
 
@@ -453,7 +472,15 @@ fn the_plot_shows_the_room_and_the_path() {
     lab.deliver("cube2");
     let svg = policyc_sim::plot::render_svg(&lab.world, "grasp-failure").expect("drawn");
     assert!(svg.starts_with("<svg"));
-    for text in ["fetch_table1", "delivery", "recharge_station", "inspection_table", "MoveTo", "Pick", "grasp of `cube2` slipped"] {
+    for text in [
+        "fetch_table1",
+        "delivery",
+        "recharge_station",
+        "inspection_table",
+        "MoveTo",
+        "Pick",
+        "grasp of `cube2` slipped",
+    ] {
         assert!(svg.contains(text), "the plot mentions {text}");
     }
     assert!(svg.contains("#1F77B4"), "the MoveTo colour is on the path");

@@ -119,7 +119,9 @@ pub fn dot(model: &Model, bt: &Bt) -> String {
             NodeKind::Sequence => ("→ Sequence".to_string(), "shape=box"),
             NodeKind::Fallback => ("? Fallback".to_string(), "shape=octagon"),
             NodeKind::Condition(atom) => (model.atom_name(atom), "shape=ellipse"),
-            NodeKind::Action(action) => (model.action_name(action), "shape=box, style=\"rounded,filled\", fillcolor=\"#dde8f7\""),
+            NodeKind::Action(action) => {
+                (model.action_name(action), "shape=box, style=\"rounded,filled\", fillcolor=\"#dde8f7\"")
+            }
         };
         let _ = writeln!(out, "    n{} [label=\"{}\", {attributes}];", id.0, dot_escape(&label));
     }
@@ -135,6 +137,12 @@ pub fn dot(model: &Model, bt: &Bt) -> String {
 /// Append `text` as a JSON string literal.
 fn json_string(out: &mut String, text: &str) {
     out.push('"');
+    // Names are identifiers: nearly always nothing to escape.
+    if !text.bytes().any(|b| b == b'"' || b == b'\\' || b < 0x20) {
+        out.push_str(text);
+        out.push('"');
+        return;
+    }
     for c in text.chars() {
         match c {
             '"' => out.push_str("\\\""),
@@ -164,13 +172,36 @@ fn json_name_args(out: &mut String, model: &Model, name: &str, args: &[EntityId]
     out.push_str("], ");
 }
 
+/// Append a decimal number without going through `fmt` (the JSON of a large tree is mostly numbers).
+fn push_u32(out: &mut String, mut n: u32) {
+    let mut digits = [0u8; 10];
+    let mut start = digits.len();
+    loop {
+        start -= 1;
+        digits[start] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    // ASCII digits are always valid UTF-8.
+    out.push_str(std::str::from_utf8(&digits[start..]).unwrap_or("0"));
+}
+
 fn json_span(out: &mut String, span: policyc_syntax::Span) {
-    let _ = write!(out, "\"span\": {{\"file\": {}, \"start\": {}, \"end\": {}}}", span.file.0, span.start, span.end);
+    out.push_str("\"span\": {\"file\": ");
+    push_u32(out, span.file.0);
+    out.push_str(", \"start\": ");
+    push_u32(out, span.start);
+    out.push_str(", \"end\": ");
+    push_u32(out, span.end);
+    out.push('}');
 }
 
 /// The documented JSON schema `policyc-bt/1` (see the module documentation).
 pub fn json(model: &Model, bt: &Bt) -> String {
-    let mut out = String::with_capacity(bt.len() * 120 + 256);
+    // About 130 bytes per node; over-reserving is cheaper than growing a large string.
+    let mut out = String::with_capacity(bt.len() * 160 + 256);
     out.push_str("{\n  \"schema\": \"policyc-bt/1\",\n  \"task\": ");
     json_string(&mut out, &bt.task);
     out.push_str(",\n  \"root\": 0,\n  \"goals\": [");
@@ -189,17 +220,25 @@ pub fn json(model: &Model, bt: &Bt) -> String {
     out.push_str(if bt.goals.is_empty() { "],\n  \"nodes\": [" } else { "\n  ],\n  \"nodes\": [" });
     for (i, node) in bt.nodes.iter().enumerate() {
         out.push_str(if i == 0 { "\n    {" } else { ",\n    {" });
-        let _ = write!(out, "\"id\": {i}, \"kind\": \"{}\", ", node.kind.kind_name());
+        out.push_str("\"id\": ");
+        push_u32(&mut out, i as u32);
+        out.push_str(", \"kind\": \"");
+        out.push_str(node.kind.kind_name());
+        out.push_str("\", ");
         match &node.kind {
             NodeKind::Condition(atom) => {
                 json_name_args(&mut out, model, &model.condition(atom.condition).name, &atom.args)
             }
-            NodeKind::Action(action) => json_name_args(&mut out, model, &model.skill(action.skill).name, &action.args),
+            NodeKind::Action(action) => {
+                json_name_args(&mut out, model, &model.skill(action.skill).name, &action.args)
+            }
             NodeKind::Sequence | NodeKind::Fallback => {}
         }
         match node.parent {
             Some(parent) => {
-                let _ = write!(out, "\"parent\": {}, ", parent.0);
+                out.push_str("\"parent\": ");
+                push_u32(&mut out, parent.0);
+                out.push_str(", ");
             }
             None => out.push_str("\"parent\": null, "),
         }
@@ -208,7 +247,7 @@ pub fn json(model: &Model, bt: &Bt) -> String {
             if j > 0 {
                 out.push_str(", ");
             }
-            let _ = write!(out, "{}", child.0);
+            push_u32(&mut out, child.0);
         }
         out.push_str("], ");
         json_span(&mut out, node.span);
@@ -278,7 +317,8 @@ pub fn btcpp(model: &Model, bts: &[&Bt], main_tree: &str) -> String {
             let node = bt.node(id);
             match &node.kind {
                 NodeKind::Sequence | NodeKind::Fallback => {
-                    let tag = if node.kind == NodeKind::Sequence { "ReactiveSequence" } else { "ReactiveFallback" };
+                    let tag =
+                        if node.kind == NodeKind::Sequence { "ReactiveSequence" } else { "ReactiveFallback" };
                     let _ = writeln!(out, "{indent}<{tag}>");
                     if node.children.is_empty() {
                         // BT.CPP rejects a control node without children; an empty Sequence succeeds.
@@ -321,7 +361,8 @@ pub fn btcpp(model: &Model, bts: &[&Bt], main_tree: &str) -> String {
         }
         let _ = writeln!(out, "        <{tag} ID=\"{}\">", xml_escape(name));
         for port in ports {
-            let _ = writeln!(out, "            <input_port name=\"{}\" type=\"std::string\"/>", xml_escape(port));
+            let _ =
+                writeln!(out, "            <input_port name=\"{}\" type=\"std::string\"/>", xml_escape(port));
         }
         let _ = writeln!(out, "        </{tag}>");
     }

@@ -135,7 +135,10 @@ fn outcome_colour(outcome: Outcome) -> &'static str {
 pub fn fsm_dot(fsm: &Fsm, model: &Model) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "digraph \"{}\" {{", dot_escape(&format!("{} {}", flavor_name(fsm), fsm.task)));
-    let _ = writeln!(out, "  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];");
+    let _ = writeln!(
+        out,
+        "  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];"
+    );
     for id in fsm.state_ids() {
         let state = fsm.state(id);
         let shape = match state.kind {
@@ -151,7 +154,9 @@ pub fn fsm_dot(fsm: &Fsm, model: &Model) -> String {
         let source = dot_escape(&fsm.state(transition.source).name);
         let target = dot_escape(&fsm.state(transition.target).name);
         let attributes = match transition.trigger {
-            Trigger::Outcome(outcome) => format!("color={}, label=\"{}\"", outcome_colour(outcome), outcome.name()),
+            Trigger::Outcome(outcome) => {
+                format!("color={}, label=\"{}\"", outcome_colour(outcome), outcome.name())
+            }
             Trigger::Guard { guard, role } => {
                 let text = dot_escape(&fsm.guards.display(guard, model, GuardSyntax::Words));
                 let colour = if role == GuardRole::Preempt { "blue" } else { "black" };
@@ -189,7 +194,9 @@ pub fn fsm_json(fsm: &Fsm, model: &Model) -> Value {
                     entry["priority"] = json!(priority + 1);
                 }
                 StateKind::Alternative { primary, .. } => entry["primary"] = json!(fsm.state(*primary).name),
-                StateKind::Step { index, .. } if *index >= fsm.plan.steps.len() => entry["recovery"] = json!(true),
+                StateKind::Step { index, .. } if *index >= fsm.plan.steps.len() => {
+                    entry["recovery"] = json!(true)
+                }
                 _ => {}
             }
             entry
@@ -218,7 +225,9 @@ pub fn fsm_json(fsm: &Fsm, model: &Model) -> Value {
         .states
         .iter()
         .filter_map(|s| match &s.kind {
-            StateKind::Step { action, index } if *index < fsm.plan.steps.len() => Some(model.action_name(action)),
+            StateKind::Step { action, index } if *index < fsm.plan.steps.len() => {
+                Some(model.action_name(action))
+            }
             _ => None,
         })
         .collect();
@@ -304,7 +313,12 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
             let _ = writeln!(out, "  <final id=\"{xml_id}\"/>");
             continue;
         }
-        let _ = writeln!(out, "  <!-- {} ({}) -->", comment_text(&state.name), comment_text(&state_description(fsm, model, &state.kind)));
+        let _ = writeln!(
+            out,
+            "  <!-- {} ({}) -->",
+            comment_text(&state.name),
+            comment_text(&state_description(fsm, model, &state.kind))
+        );
         let _ = writeln!(out, "  <state id=\"{xml_id}\">");
         if let Some(action) = state.kind.action() {
             let _ = writeln!(
@@ -371,8 +385,12 @@ pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
         for wire in &container.wiring {
             let child = container.children.get(wire.child).map_or("?", |c| hfsm.container(*c).name.as_str());
             let target = match wire.target {
-                WireTarget::Child(next) => container.children.get(next).map_or("?".to_string(), |c| hfsm.container(*c).name.clone()),
-                WireTarget::Exit(outcome) => format!("{} of {}", outcome.name().to_uppercase(), container.name),
+                WireTarget::Child(next) => {
+                    container.children.get(next).map_or("?".to_string(), |c| hfsm.container(*c).name.clone())
+                }
+                WireTarget::Exit(outcome) => {
+                    format!("{} of {}", outcome.name().to_uppercase(), container.name)
+                }
             };
             let _ = writeln!(out, "{indent}  | {child} {} -> {target}", wire.outcome.name());
         }
@@ -411,9 +429,16 @@ pub fn hfsm_dot(hfsm: &Hfsm, model: &Model) -> String {
         let Some((s, t)) = graph.edge_endpoints(edge) else { continue };
         let attributes = match graph[edge].kind {
             FlatEdgeKind::Entry => "color=black, style=bold, label=\"entry\"".to_string(),
-            FlatEdgeKind::Outcome(outcome) => format!("color={}, label=\"{}\"", outcome_colour(outcome), outcome.name()),
+            FlatEdgeKind::Outcome(outcome) => {
+                format!("color={}, label=\"{}\"", outcome_colour(outcome), outcome.name())
+            }
         };
-        let _ = writeln!(out, "  \"{}\" -> \"{}\" [{attributes}];", dot_escape(&name_of(graph[s])), dot_escape(&name_of(graph[t])));
+        let _ = writeln!(
+            out,
+            "  \"{}\" -> \"{}\" [{attributes}];",
+            dot_escape(&name_of(graph[s])),
+            dot_escape(&name_of(graph[t]))
+        );
     }
     out.push_str("}\n");
     out
@@ -498,7 +523,11 @@ pub fn hfsm_scxml(hfsm: &Hfsm, model: &Model) -> String {
                 let container = &hfsm.containers[index];
                 let indent = "  ".repeat(depth);
                 let id = &container_ids[index];
-                let _ = writeln!(out, "{indent}<!-- {} -->", comment_text(&hfsm.container_label(model, crate::hfsm::ContainerId(index as u32))));
+                let _ = writeln!(
+                    out,
+                    "{indent}<!-- {} -->",
+                    comment_text(&hfsm.container_label(model, crate::hfsm::ContainerId(index as u32)))
+                );
                 match &container.kind {
                     ContainerKind::Sequence | ContainerKind::Fallback if !container.children.is_empty() => {
                         let first = &container_ids[container.children[0].index()];
@@ -542,16 +571,23 @@ pub fn hfsm_scxml(hfsm: &Hfsm, model: &Model) -> String {
                     }
                     Some(parent) => {
                         let parent_container = &hfsm.containers[parent.index()];
-                        let position = parent_container.children.iter().position(|c| c.index() == index).unwrap_or(0);
+                        let position =
+                            parent_container.children.iter().position(|c| c.index() == index).unwrap_or(0);
                         for &outcome in container.kind.outcomes() {
                             let target = match parent_container.maybe_wire(position, outcome) {
                                 Some(WireTarget::Child(next)) => {
                                     container_ids[parent_container.children[next].index()].clone()
                                 }
-                                Some(WireTarget::Exit(exit)) => outcome_ids[parent.index()][outcome_position(exit)].clone(),
+                                Some(WireTarget::Exit(exit)) => {
+                                    outcome_ids[parent.index()][outcome_position(exit)].clone()
+                                }
                                 None => outcome_ids[parent.index()][outcome_position(outcome)].clone(),
                             };
-                            let _ = writeln!(out, "{indent}  <transition event=\"{}\" target=\"{target}\"/>", outcome.name());
+                            let _ = writeln!(
+                                out,
+                                "{indent}  <transition event=\"{}\" target=\"{target}\"/>",
+                                outcome.name()
+                            );
                         }
                     }
                 }

@@ -9,7 +9,8 @@ use std::collections::{HashMap, HashSet};
 
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{
-    Formula, Fsm, GuardId, FsmFlavor, GuardRole, Guards, NominalPlan, Outcome, State, StateId, StateKind, Transition, Trigger,
+    Formula, Fsm, FsmFlavor, GuardId, GuardRole, Guards, NominalPlan, Outcome, State, StateId, StateKind,
+    Transition, Trigger,
 };
 use crate::model::{GoalKind, GroundAction, Model};
 
@@ -99,7 +100,9 @@ fn maybe_satisfiable(guards: &Guards, guard: GuardId) -> bool {
         return true;
     }
     (0..1u32 << atoms.len()).any(|bits| {
-        guards.holds(guard, &mut |atom| atoms.iter().position(|a| a == atom).is_some_and(|i| bits >> i & 1 == 1))
+        guards.holds(guard, &mut |atom| {
+            atoms.iter().position(|a| a == atom).is_some_and(|i| bits >> i & 1 == 1)
+        })
     })
 }
 
@@ -237,7 +240,13 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
     };
     let outcome = |source: StateId, target: StateId, outcome: Outcome| {
         let state = &states[source.index()];
-        Transition { source, target, trigger: Trigger::Outcome(outcome), bt_node: state.bt_node, span: state.span }
+        Transition {
+            source,
+            target,
+            trigger: Trigger::Outcome(outcome),
+            bt_node: state.bt_node,
+            span: state.span,
+        }
     };
     for entry in &pending {
         let chain = alternative_chain.get(&entry.id).map(Vec::as_slice).unwrap_or(&[]);
@@ -273,7 +282,15 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
     // Group by source, keeping each source's check order (a stable sort).
     transitions.sort_by_key(|t| t.source);
 
-    Fsm { task: bt.task.clone(), flavor: FsmFlavor::FaultTolerant, states, transitions, guards, initial: selector, plan }
+    Fsm {
+        task: bt.task.clone(),
+        flavor: FsmFlavor::FaultTolerant,
+        states,
+        transitions,
+        guards,
+        initial: selector,
+        plan,
+    }
 }
 
 /// Lower a BT to the sequential FSM of SPEC §3.3: the nominal plan's steps and SUCCESS, each

@@ -81,6 +81,13 @@ fn flatten(containers: &[Container]) -> FlatHfsm {
         (0..containers.len()).map(|i| graph.add_node(FlatVertex::Container(ContainerId(i as u32)))).collect();
     let root_outcomes: Vec<NodeIndex> =
         Outcome::ALL.iter().map(|&o| graph.add_node(FlatVertex::RootOutcome(o))).collect();
+    // Position of each container among its siblings (a root can have thousands of children).
+    let mut position_in_parent = vec![0usize; containers.len()];
+    for container in containers {
+        for (position, child) in container.children.iter().enumerate() {
+            position_in_parent[child.index()] = position;
+        }
+    }
     for (index, container) in containers.iter().enumerate() {
         let edge = |kind| FlatEdge { kind, bt_node: container.bt_node, span: container.span };
         if let Some(first) = container.children.first() {
@@ -91,7 +98,7 @@ fn flatten(containers: &[Container]) -> FlatHfsm {
                 None => root_outcomes[Outcome::ALL.iter().position(|&o| o == outcome).unwrap_or(0)],
                 Some(parent) => {
                     let parent_container = &containers[parent.index()];
-                    let position = parent_container.children.iter().position(|c| c.index() == index).unwrap_or(0);
+                    let position = position_in_parent[index];
                     match parent_container.maybe_wire(position, outcome) {
                         Some(WireTarget::Child(next)) => vertices[parent_container.children[next].index()],
                         _ => vertices[parent.index()],

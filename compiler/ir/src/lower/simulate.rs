@@ -75,7 +75,7 @@ pub fn tick_memoryless(bt: &Bt, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> T
     let mut current = Bt::ROOT;
     loop {
         let node = bt.node(current);
-        let mut result = match &node.kind {
+        let result = match &node.kind {
             NodeKind::Condition(atom) => {
                 let outcome = if holds(atom) { Outcome::Success } else { Outcome::Failure };
                 TickResult { outcome, action: None }
@@ -89,6 +89,8 @@ pub fn tick_memoryless(bt: &Bt, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> T
             NodeKind::Sequence => TickResult { outcome: Outcome::Success, action: None },
             NodeKind::Fallback => TickResult { outcome: Outcome::Failure, action: None },
         };
+        // The parent continues with its next child, or returns this child's status (past its
+        // last child that is `continue_on`, which the child just returned).
         loop {
             let Some((parent, position)) = stack.pop() else {
                 return result;
@@ -101,8 +103,6 @@ pub fn tick_memoryless(bt: &Bt, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> T
                 current = parent_node.children[position + 1];
                 break;
             }
-            // The parent returns this child's status (or, past its last child, `continue_on`).
-            result = TickResult { outcome: result.outcome, action: result.action };
         }
     }
 }
@@ -229,17 +229,13 @@ impl<'a> IncrementalTicker<'a> {
                 CachedResult { result: TickResult { outcome: Outcome::Running, action: Some(id) }, stop: 0 }
             }
             NodeKind::Sequence | NodeKind::Fallback => {
-                let continue_on = if node.kind == NodeKind::Sequence { Outcome::Success } else { Outcome::Failure };
+                let continue_on =
+                    if node.kind == NodeKind::Sequence { Outcome::Success } else { Outcome::Failure };
+                // Re-evaluate from the first changed child it reached; `None` when only
+                // children it never reached changed, so its status stands.
                 let start = match self.cache[id.index()] {
                     None => Some(0),
-                    Some(previous) => {
-                        let first_dirty = self.dirty_children[id.index()].range(..=previous.stop).next().copied();
-                        match first_dirty {
-                            Some(position) => Some(position),
-                            // Only children it never reached changed: the status stands.
-                            None => None,
-                        }
-                    }
+                    Some(previous) => self.dirty_children[id.index()].range(..=previous.stop).next().copied(),
                 };
                 match start {
                     None => self.cache[id.index()].unwrap_or(CachedResult {
@@ -290,8 +286,11 @@ pub struct NominalWorld<'a> {
     pub values: Vec<bool>,
     /// The atoms of `always` goals: forced true throughout.
     always: Vec<usize>,
-    /// Atoms currently true, by condition (so `_` and exclusivity never scan every atom).
+    /// Atoms currently true, by condition (so exclusivity never scans every atom).
     true_by_condition: HashMap<u32, BTreeSet<usize>>,
+    /// Atoms currently true, by condition and first argument (so `del ObjectAt(o, _)` looks only
+    /// at the atoms about `o`).
+    true_by_first_arg: HashMap<(u32, u32), BTreeSet<usize>>,
     /// Zobrist hash of `values`, to detect a repeated world state in constant time per change.
     hash: u128,
 }
@@ -324,6 +323,7 @@ impl<'a> NominalWorld<'a> {
             values: vec![false; atoms.len()],
             always: always.clone(),
             true_by_condition: HashMap::new(),
+            true_by_first_arg: HashMap::new(),
             hash: 0,
         };
         for atom in always {
@@ -349,6 +349,14 @@ impl<'a> NominalWorld<'a> {
         } else {
             set.remove(&atom);
         }
+        if let Some(first) = self.atoms.atoms[atom].args.first() {
+            let set = self.true_by_first_arg.entry((condition, first.0)).or_default();
+            if value {
+                set.insert(atom);
+            } else {
+                set.remove(&atom);
+            }
+        }
         changed.push(atom);
     }
 
@@ -364,14 +372,23 @@ impl<'a> NominalWorld<'a> {
             return changed;
         };
         for pattern in &skill.del {
-            let true_now: Vec<usize> =
-                self.true_by_condition.get(&pattern.condition.0).map(|s| s.iter().copied().collect()).unwrap_or_default();
+            let first = match pattern.args.first() {
+                Some(PatternArg::Param(i)) => action.args.get(*i).copied(),
+                Some(PatternArg::Entity(e)) => Some(*e),
+                _ => None,
+            };
+            let candidates = match first {
+                Some(entity) => self.true_by_first_arg.get(&(pattern.condition.0, entity.0)),
+                None => self.true_by_condition.get(&pattern.condition.0),
+            };
+            let true_now: Vec<usize> = candidates.map(|s| s.iter().copied().collect()).unwrap_or_default();
             for atom in true_now {
-                let matches = pattern.args.iter().zip(&self.atoms.atoms[atom].args).all(|(arg, entity)| match *arg {
-                    PatternArg::Param(i) => action.args.get(i) == Some(entity),
-                    PatternArg::Entity(e) => e == *entity,
-                    PatternArg::Wildcard => true,
-                });
+                let matches =
+                    pattern.args.iter().zip(&self.atoms.atoms[atom].args).all(|(arg, entity)| match *arg {
+                        PatternArg::Param(i) => action.args.get(i) == Some(entity),
+                        PatternArg::Entity(e) => e == *entity,
+                        PatternArg::Wildcard => true,
+                    });
                 if matches {
                     self.set(atom, false, &mut changed);
                 }
@@ -383,8 +400,11 @@ impl<'a> NominalWorld<'a> {
             };
             let exclusive = model.conditions.get(ground.condition.index()).is_some_and(|c| c.exclusive);
             if exclusive {
-                let true_now: Vec<usize> =
-                    self.true_by_condition.get(&ground.condition.0).map(|s| s.iter().copied().collect()).unwrap_or_default();
+                let true_now: Vec<usize> = self
+                    .true_by_condition
+                    .get(&ground.condition.0)
+                    .map(|s| s.iter().copied().collect())
+                    .unwrap_or_default();
                 for atom in true_now {
                     if self.atoms.atoms[atom] != ground {
                         self.set(atom, false, &mut changed);

@@ -8,8 +8,8 @@
 
 use policyc_ir::bt::{Bt, BtGoal, BtNode, NodeId, NodeKind};
 use policyc_ir::model::{
-    AtomPattern, ConditionDef, EntityDef, EntityId, GoalKind, GroundAction, GroundAtom, Model, ParamDef, PatternArg,
-    SkillDef, TypeDef, TypeId,
+    AtomPattern, ConditionDef, EntityDef, EntityId, GoalKind, GroundAction, GroundAtom, Model, ParamDef,
+    PatternArg, SkillDef, TypeDef, TypeId,
 };
 use policyc_syntax::Span;
 
@@ -62,7 +62,12 @@ impl Domain {
             .iter()
             .map(|(p, t)| ParamDef { name: (*p).into(), ty: self.type_id(t), span: Span::default() })
             .collect();
-        self.model.conditions.push(ConditionDef { name: name.into(), params, exclusive, span: Span::default() });
+        self.model.conditions.push(ConditionDef {
+            name: name.into(),
+            params,
+            exclusive,
+            span: Span::default(),
+        });
         self
     }
 
@@ -100,7 +105,10 @@ impl Domain {
 
     pub fn atom(&self, condition: &str, args: &[&str]) -> GroundAtom {
         GroundAtom {
-            condition: self.model.maybe_condition(condition).unwrap_or_else(|| panic!("no condition {condition}")),
+            condition: self
+                .model
+                .maybe_condition(condition)
+                .unwrap_or_else(|| panic!("no condition {condition}")),
             args: args
                 .iter()
                 .map(|a| self.model.maybe_entity(a).unwrap_or_else(|| panic!("no entity {a}")))
@@ -111,7 +119,10 @@ impl Domain {
     pub fn action(&self, skill: &str, args: &[&str]) -> GroundAction {
         GroundAction {
             skill: self.model.maybe_skill(skill).unwrap_or_else(|| panic!("no skill {skill}")),
-            args: args.iter().map(|a| self.model.maybe_entity(a).unwrap_or_else(|| panic!("no entity {a}"))).collect(),
+            args: args
+                .iter()
+                .map(|a| self.model.maybe_entity(a).unwrap_or_else(|| panic!("no entity {a}")))
+                .collect(),
         }
     }
 }

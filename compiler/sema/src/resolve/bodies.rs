@@ -308,26 +308,35 @@ impl<'a> Resolver<'a> {
         atom: &'a ast::Atom,
         mut resolve_term: impl FnMut(&mut Self, &'a ast::Term) -> TermResolution<A>,
     ) -> Option<(ConditionId, Vec<A>)> {
-        let info_index = self.conditions.get(&atom.name.name).copied();
-        let args: Vec<TermResolution<A>> = atom.args.iter().map(|term| resolve_term(self, term)).collect();
-        let Some(info_index) = info_index else {
-            self.report_unknown_condition(&atom.name);
+        let known = self
+            .conditions
+            .get(&atom.name.name)
+            .copied()
+            .filter(|&info| self.condition_info[info].arity == atom.args.len());
+        let Some(info_index) = known else {
+            // Unknown condition or wrong arity: the arguments are still looked up (an unknown
+            // name is its own mistake), but not type-checked against a signature that does
+            // not fit.
+            for term in &atom.args {
+                resolve_term(self, term);
+            }
+            match self.conditions.get(&atom.name.name).copied() {
+                Some(info_index) => {
+                    self.mark_condition_used(info_index, atom.name.span);
+                    self.report_wrong_arity(atom, info_index);
+                }
+                None => self.report_unknown_condition(&atom.name),
+            }
             return None;
         };
-        self.condition_info[info_index].used = true;
+        self.mark_condition_used(info_index, atom.name.span);
         let id = self.condition_info[info_index].id;
-        if let Some(id) = id {
-            self.refer(Symbol::Condition(id), atom.name.span);
-        }
-        let decl = self.condition_info[info_index].decl;
-        if args.len() != decl.params.len() {
-            self.report_wrong_arity(atom, info_index);
-            return None;
-        }
         let mut complete = id.is_some();
-        let mut model_args = Vec::with_capacity(args.len());
-        for (position, (arg, actual)) in args.into_iter().enumerate() {
-            let expected = self.condition_info[info_index].param_types[position];
+        let mut model_args = Vec::with_capacity(atom.args.len());
+        for (position, term) in atom.args.iter().enumerate() {
+            let (arg, actual) = resolve_term(self, term);
+            let expected =
+                self.condition_param_types[self.condition_info[info_index].params_start + position];
             if let (Some(expected), Some(actual)) = (expected, actual) {
                 if !self.accepts(expected, actual) {
                     self.report_type_mismatch(atom, position, info_index, expected, actual);
@@ -341,6 +350,13 @@ impl<'a> Resolver<'a> {
         }
         let id = id?;
         complete.then_some((id, model_args))
+    }
+
+    fn mark_condition_used(&mut self, info_index: usize, reference: Span) {
+        self.condition_info[info_index].used = true;
+        if let Some(id) = self.condition_info[info_index].id {
+            self.refer(Symbol::Condition(id), reference);
+        }
     }
 
     fn report_unknown_condition(&mut self, name: &'a ast::Ident) {

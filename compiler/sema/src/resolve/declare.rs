@@ -25,6 +25,7 @@ impl<'a> Resolver<'a> {
     /// Declare every type name; returns the repeated declarations (kept out of the model but
     /// still checked, so a wrong supertype on them is reported too).
     fn declare_types(&mut self) -> Vec<&'a ast::TypeDecl> {
+        self.reserve_tables();
         let mut duplicates = Vec::new();
         for file_index in 0..self.files.len() {
             let file = self.files[file_index].1;
@@ -50,6 +51,41 @@ impl<'a> Resolver<'a> {
             }
         }
         duplicates
+    }
+
+    /// Size the big vectors once from a count of the items, instead of growing them step by
+    /// step (on large files the repeated copies and fresh pages were a visible cost).
+    fn reserve_tables(&mut self) {
+        let (mut types, mut entities, mut conditions, mut skills, mut params) = (0, 0, 0, 0, 0);
+        for &(_, file) in &self.files {
+            for item in &file.items {
+                match item {
+                    ast::Item::Type(_) => types += 1,
+                    ast::Item::Entity(decl) => entities += decl.names.len(),
+                    ast::Item::Condition(decl) => {
+                        conditions += 1;
+                        params += decl.params.len();
+                    }
+                    ast::Item::Skill(decl) => {
+                        skills += 1;
+                        params += decl.params.len();
+                    }
+                    ast::Item::Use(_) | ast::Item::Task(_) | ast::Item::Error(_) => {}
+                }
+            }
+        }
+        self.model.types.reserve(types);
+        self.type_info.reserve(types);
+        self.model.entities.reserve(entities);
+        self.entity_used.reserve(entities);
+        self.model.conditions.reserve(conditions);
+        self.condition_info.reserve(conditions);
+        self.model.skills.reserve(skills);
+        self.skill_plans.reserve(skills);
+        let definitions = types + entities + conditions + skills + params;
+        self.symbols.definitions.reserve(definitions);
+        // Most declarations are referred to about twice (a rough guess; growth handles more).
+        self.symbols.references.reserve(2 * definitions);
     }
 
     fn resolve_supertypes(&mut self, duplicate_types: &[&'a ast::TypeDecl]) {
@@ -254,7 +290,15 @@ impl<'a> Resolver<'a> {
             }
             None => None,
         };
-        self.condition_info.push(ConditionInfo { decl, param_types, id, used: false });
+        let params_start = self.condition_param_types.len();
+        self.condition_param_types.extend(param_types);
+        self.condition_info.push(ConditionInfo {
+            decl,
+            arity: decl.params.len(),
+            params_start,
+            id,
+            used: false,
+        });
     }
 
     fn declare_skill(&mut self, decl: &'a ast::SkillDecl) {
@@ -268,7 +312,7 @@ impl<'a> Resolver<'a> {
         let first_param = self.check_parameter_names(&decl.params, &decl.name.name);
         let param_types = self.resolve_param_types(&decl.params);
         let complete = param_types.iter().all(Option::is_some);
-        let id = (is_first && complete).then(|| SkillId(self.skills_in_model as u32));
+        let id = (is_first && complete).then_some(SkillId(self.skills_in_model as u32));
         if let Some(id) = id {
             self.skills_in_model += 1;
             self.define(Symbol::Skill(id), decl.name.span);

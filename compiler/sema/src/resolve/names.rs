@@ -1,10 +1,10 @@
-//! Name tables of the resolver: a hash map for lookups plus the declaration order for
-//! deterministic suggestions.
+//! Name tables of the resolver: a compact hash table for lookups plus the declaration order
+//! for deterministic suggestions.
 //!
-//! Lookups run once per identifier of the input, so they must be cheap: the keys borrow the
-//! AST's strings (no allocation) and hash with a small multiplicative hasher (the FxHash
-//! scheme rustc uses) instead of SipHash. Resistance to crafted collisions does not matter for
-//! a compiler of local files, and a colliding input would only be slower, never wrong.
+//! Lookups run once per identifier of the input, so they must be cheap: names hash with a
+//! small multiplicative hasher (the FxHash scheme rustc uses, with a finalizer) instead of
+//! SipHash. Resistance to crafted collisions does not matter for a compiler of local files,
+//! and a colliding input would only be slower, never wrong.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -33,9 +33,9 @@ impl Hasher for FxHasher {
         }
         let rest = chunks.remainder();
         if !rest.is_empty() {
-            let mut word = [0u8; 8];
-            word[..rest.len()].copy_from_slice(rest);
-            self.add_word(u64::from_le_bytes(word));
+            // Byte by byte: a variable-length copy here compiled to a `memcpy` call per name.
+            let word = rest.iter().enumerate().fold(0u64, |word, (i, &b)| word | u64::from(b) << (8 * i));
+            self.add_word(word);
         }
     }
 
@@ -63,44 +63,112 @@ impl Hasher for FxHasher {
 pub(super) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 /// The first declaration of every name of one kind (types, entities, ...).
+///
+/// A small open-addressing table instead of a `HashMap<&str, T>`: the names it compares
+/// against are copied into one contiguous arena, so a lookup never chases a pointer into the
+/// syntax tree. On large files the tree is far bigger than the caches, and those pointer
+/// chases (one cache miss per identifier) were most of the resolver's time.
 pub(super) struct NameTable<'a, T> {
-    map: FastMap<&'a str, T>,
+    /// Index + 1 into `entries` (0 = empty); the length is a power of two, at most half full.
+    slots: Vec<u32>,
+    entries: Vec<Entry<T>>,
+    /// Every name, back to back.
+    arena: String,
     /// Names in declaration order, so suggestions never depend on hash order.
     order: Vec<&'a str>,
 }
 
+struct Entry<T> {
+    hash: u64,
+    start: u32,
+    len: u32,
+    value: T,
+}
+
 impl<T> Default for NameTable<'_, T> {
     fn default() -> Self {
-        NameTable { map: FastMap::default(), order: Vec::new() }
+        NameTable { slots: Vec::new(), entries: Vec::new(), arena: String::new(), order: Vec::new() }
     }
+}
+
+fn hash_name(name: &str) -> u64 {
+    let mut hasher = FxHasher::default();
+    hasher.write(name.as_bytes());
+    hasher.finish()
 }
 
 impl<'a, T> NameTable<'a, T> {
     /// Declare `name`; if it is already declared, returns the first declaration's value
     /// and keeps it.
     pub(super) fn maybe_insert(&mut self, name: &'a str, value: T) -> Result<(), &T> {
-        use std::collections::hash_map::Entry;
-        match self.map.entry(name) {
-            Entry::Occupied(first) => Err(first.into_mut()),
-            Entry::Vacant(slot) => {
-                slot.insert(value);
-                self.order.push(name);
-                Ok(())
-            }
+        let hash = hash_name(name);
+        if let Some(index) = self.maybe_entry_index(name, hash) {
+            return Err(&self.entries[index].value);
         }
+        if (self.entries.len() + 1) * 2 > self.slots.len() {
+            self.grow();
+        }
+        let start = self.arena.len() as u32;
+        self.arena.push_str(name);
+        self.entries.push(Entry { hash, start, len: name.len() as u32, value });
+        let entry_number = self.entries.len() as u32;
+        let slot = self.free_slot(hash);
+        self.slots[slot] = entry_number;
+        self.order.push(name);
+        Ok(())
     }
 
     pub(super) fn get(&self, name: &str) -> Option<&T> {
-        self.map.get(name)
+        let index = self.maybe_entry_index(name, hash_name(name))?;
+        Some(&self.entries[index].value)
     }
 
     pub(super) fn is_empty(&self) -> bool {
-        self.order.is_empty()
+        self.entries.is_empty()
     }
 
     /// Names in declaration order.
     pub(super) fn names(&self) -> impl Iterator<Item = &'a str> + '_ {
         self.order.iter().copied()
+    }
+
+    fn mask(&self) -> usize {
+        self.slots.len().wrapping_sub(1)
+    }
+
+    /// Linear probing; it ends because the table is never more than half full.
+    fn maybe_entry_index(&self, name: &str, hash: u64) -> Option<usize> {
+        if self.slots.is_empty() {
+            return None;
+        }
+        let mut slot = hash as usize & self.mask();
+        loop {
+            let index = (self.slots[slot] as usize).checked_sub(1)?;
+            let entry = &self.entries[index];
+            if entry.hash == hash
+                && self.arena.get(entry.start as usize..(entry.start + entry.len) as usize) == Some(name)
+            {
+                return Some(index);
+            }
+            slot = (slot + 1) & self.mask();
+        }
+    }
+
+    fn free_slot(&self, hash: u64) -> usize {
+        let mut slot = hash as usize & self.mask();
+        while self.slots[slot] != 0 {
+            slot = (slot + 1) & self.mask();
+        }
+        slot
+    }
+
+    fn grow(&mut self) {
+        let size = (self.slots.len() * 2).max(16);
+        self.slots = vec![0; size];
+        for (index, entry) in self.entries.iter().enumerate() {
+            let slot = self.free_slot(entry.hash);
+            self.slots[slot] = index as u32 + 1;
+        }
     }
 }
 
@@ -117,6 +185,22 @@ mod tests {
         assert_eq!(table.get("b"), Some(&1));
         assert_eq!(table.get("c"), None);
         assert_eq!(table.names().collect::<Vec<_>>(), vec!["b", "a"]);
+    }
+
+    #[test]
+    fn many_names_survive_growth() {
+        let names: Vec<String> = (0..10_000).map(|i| format!("name{i}")).collect();
+        let mut table = NameTable::default();
+        for (i, name) in names.iter().enumerate() {
+            assert_eq!(table.maybe_insert(name, i), Ok(()));
+        }
+        for (i, name) in names.iter().enumerate() {
+            assert_eq!(table.get(name), Some(&i));
+            assert_eq!(table.maybe_insert(name, 0), Err(&i));
+        }
+        assert_eq!(table.get("name10000"), None);
+        assert_eq!(table.get(""), None);
+        assert_eq!(table.names().count(), 10_000);
     }
 
     #[test]

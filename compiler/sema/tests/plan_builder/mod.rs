@@ -6,7 +6,8 @@
 #![allow(dead_code, clippy::unwrap_used)]
 
 use policyc_ir::model::{
-    AtomPattern, ConditionDef, EntityDef, Goal, GoalKind, GroundAtom, Model, ParamDef, PatternArg, SkillDef, Task, TypeDef,
+    AtomPattern, ConditionDef, EntityDef, Goal, GoalKind, GroundAtom, Model, ParamDef, PatternArg, SkillDef,
+    Task, TypeDef,
 };
 use policyc_syntax::{FileId, Span};
 
@@ -70,7 +71,12 @@ impl ModelBuilder {
         let skills: [SkillSpec<'_>; 8] = [
             ("MoveTo(target: Location)", &[], &["RobotAt(target)"], &["Docked"]),
             ("Pick(o: Object)", &["RobotAt(o)"], &["InHand(o)"], &["ObjectAt(o, _)", "ArmTucked"]),
-            ("Place(o: Object, at: Location)", &["InHand(o)", "RobotAt(at)"], &["ObjectAt(o, at)"], &["InHand(o)"]),
+            (
+                "Place(o: Object, at: Location)",
+                &["InHand(o)", "RobotAt(at)"],
+                &["ObjectAt(o, at)"],
+                &["InHand(o)"],
+            ),
             ("TuckArm", &[], &["ArmTucked"], &[]),
             ("Recharge", &[], &["BatteryOk"], &["RobotAt(_)", "Docked"]),
             ("Dock", &[], &["Docked"], &[]),
@@ -134,7 +140,8 @@ impl ModelBuilder {
 
     fn pattern(&mut self, text: &str, params: &[ParamDef]) -> AtomPattern {
         let (name, args) = split_atom(text);
-        let condition = self.model.maybe_condition(&name).unwrap_or_else(|| panic!("unknown condition {name}"));
+        let condition =
+            self.model.maybe_condition(&name).unwrap_or_else(|| panic!("unknown condition {name}"));
         let args = args
             .iter()
             .map(|arg| {
@@ -143,7 +150,9 @@ impl ModelBuilder {
                 } else if let Some(i) = params.iter().position(|p| &p.name == arg) {
                     PatternArg::Param(i)
                 } else {
-                    PatternArg::Entity(self.model.maybe_entity(arg).unwrap_or_else(|| panic!("unknown name {arg}")))
+                    PatternArg::Entity(
+                        self.model.maybe_entity(arg).unwrap_or_else(|| panic!("unknown name {arg}")),
+                    )
                 }
             })
             .collect();
@@ -151,7 +160,14 @@ impl ModelBuilder {
         AtomPattern { condition, args, span }
     }
 
-    pub fn skill(&mut self, signature: &str, pre: &[&str], post: &[&str], del: &[&str], cost: f64) -> &mut Self {
+    pub fn skill(
+        &mut self,
+        signature: &str,
+        pre: &[&str],
+        post: &[&str],
+        del: &[&str],
+        cost: f64,
+    ) -> &mut Self {
         let start = self.next_offset;
         let (name, params) = self.params(signature);
         let span = self.span(name.len() as u32);
@@ -165,8 +181,12 @@ impl ModelBuilder {
 
     pub fn ground(&self, text: &str) -> GroundAtom {
         let (name, args) = split_atom(text);
-        let condition = self.model.maybe_condition(&name).unwrap_or_else(|| panic!("unknown condition {name}"));
-        let args = args.iter().map(|a| self.model.maybe_entity(a).unwrap_or_else(|| panic!("unknown entity {a}"))).collect();
+        let condition =
+            self.model.maybe_condition(&name).unwrap_or_else(|| panic!("unknown condition {name}"));
+        let args = args
+            .iter()
+            .map(|a| self.model.maybe_entity(a).unwrap_or_else(|| panic!("unknown entity {a}")))
+            .collect();
         GroundAtom { condition, args }
     }
 
@@ -192,7 +212,8 @@ impl ModelBuilder {
                         self.model.entities_of(ty).map(|e| self.model.entity(e).name.clone()).collect();
                     for entity in entities {
                         let (head, args) = split_atom(text);
-                        let args: Vec<String> = args.into_iter().map(|a| if a == var { entity.clone() } else { a }).collect();
+                        let args: Vec<String> =
+                            args.into_iter().map(|a| if a == var { entity.clone() } else { a }).collect();
                         let atom = self.ground(&format!("{head}({})", args.join(", ")));
                         model_goals.push(Goal { kind, atom, span, atom_span });
                     }

@@ -35,7 +35,7 @@ pub const DEFAULT_DURATIONS: &[(&str, u32)] = &[
 ];
 pub const DEFAULT_DURATION: u32 = 3;
 
-/// FxHash's multiply-rotate hasher: a few cycles for the short id lists facts are keyed by.
+/// FxHash's multiply-rotate hasher, with a final mix: a few cycles for the short keys of facts.
 #[derive(Clone, Copy, Debug, Default)]
 struct FxHasher {
     hash: u64,
@@ -66,11 +66,108 @@ impl Hasher for FxHasher {
         self.add(n as u64);
     }
     fn finish(&self) -> u64 {
-        self.hash
+        // A multiply only carries low bits upwards, and the table indexes by the low bits: keys
+        // that differ only in their high half (`ObjectAt(cube_i, delivery)` packed into one word)
+        // would all collide. Fold the high bits down (MurmurHash3's finaliser step).
+        let folded = (self.hash ^ (self.hash >> 33)).wrapping_mul(0xff51_afd7_ed55_8ccd);
+        folded ^ (folded >> 33)
     }
 }
 
-type FactSet = HashSet<Vec<EntityId>, BuildHasherDefault<FxHasher>>;
+type FxBuild = BuildHasherDefault<FxHasher>;
+
+/// The facts of one condition. Conditions of arity 0–2 (all of the stdlib's) pack their
+/// arguments into one `u64` key, so a lookup hashes one word and compares inline keys with no
+/// pointer to chase; wider conditions key by the argument list.
+#[derive(Clone, Debug)]
+struct FactSet {
+    arity: usize,
+    packed: HashSet<u64, FxBuild>,
+    wide: HashSet<Vec<EntityId>, FxBuild>,
+}
+
+impl FactSet {
+    fn new(arity: usize) -> FactSet {
+        FactSet { arity, packed: HashSet::default(), wide: HashSet::default() }
+    }
+
+    #[inline]
+    fn pack(args: &[EntityId]) -> u64 {
+        match args {
+            [] => 0,
+            [a] => u64::from(a.0),
+            [a, b, ..] => (u64::from(a.0) << 32) | u64::from(b.0),
+        }
+    }
+
+    fn unpack(&self, key: u64) -> Vec<EntityId> {
+        match self.arity {
+            0 => Vec::new(),
+            1 => vec![EntityId(key as u32)],
+            _ => vec![EntityId((key >> 32) as u32), EntityId(key as u32)],
+        }
+    }
+
+    #[inline]
+    fn contains(&self, args: &[EntityId]) -> bool {
+        if args.len() != self.arity {
+            return false;
+        }
+        if self.arity <= 2 {
+            self.packed.contains(&Self::pack(args))
+        } else {
+            self.wide.contains(args)
+        }
+    }
+
+    fn insert(&mut self, args: &[EntityId]) {
+        if args.len() != self.arity {
+            return;
+        }
+        if self.arity <= 2 {
+            self.packed.insert(Self::pack(args));
+        } else {
+            self.wide.insert(args.to_vec());
+        }
+    }
+
+    fn remove(&mut self, args: &[EntityId]) {
+        if self.arity <= 2 {
+            if args.len() == self.arity {
+                self.packed.remove(&Self::pack(args));
+            }
+        } else {
+            self.wide.remove(args);
+        }
+    }
+
+    fn clear(&mut self) {
+        self.packed.clear();
+        self.wide.clear();
+    }
+
+    fn retain(&mut self, mut keep: impl FnMut(&[EntityId]) -> bool) {
+        if self.arity <= 2 {
+            let arity = self.arity;
+            self.packed.retain(|&key| {
+                let args = [EntityId((key >> 32) as u32), EntityId(key as u32)];
+                let args: &[EntityId] = match arity {
+                    0 => &[],
+                    1 => &args[1..],
+                    _ => &args,
+                };
+                keep(args)
+            });
+        } else {
+            self.wide.retain(|args| keep(args));
+        }
+    }
+
+    /// Every fact's arguments (in no particular order: callers sort).
+    fn all(&self) -> Vec<Vec<EntityId>> {
+        self.packed.iter().map(|&key| self.unpack(key)).chain(self.wide.iter().cloned()).collect()
+    }
+}
 
 /// What the world knows of one declared skill.
 #[derive(Clone, Debug)]
@@ -151,7 +248,7 @@ impl SymbolicWorld {
             condition_names: model.conditions.iter().map(|c| c.name.clone()).collect(),
             entity_names: model.entities.iter().map(|e| e.name.clone()).collect(),
             exclusive: model.conditions.iter().map(|c| c.exclusive).collect(),
-            facts: vec![FactSet::default(); model.conditions.len()],
+            facts: model.conditions.iter().map(|c| FactSet::new(c.params.len())).collect(),
             skills,
             tick: 0,
             events,
@@ -204,7 +301,7 @@ impl SymbolicWorld {
         if self.exclusive[index] {
             self.facts[index].clear();
         }
-        self.facts[index].insert(atom.args.clone());
+        self.facts[index].insert(&atom.args);
     }
 
     /// Make every fact matching `query` false.
@@ -223,11 +320,8 @@ impl SymbolicWorld {
     pub fn facts(&self, model: &Model) -> Vec<String> {
         let mut out: Vec<String> = Vec::new();
         for (index, set) in self.facts.iter().enumerate() {
-            for args in set {
-                let atom = GroundAtom {
-                    condition: policyc_ir::model::ConditionId(index as u32),
-                    args: args.clone(),
-                };
+            for args in set.all() {
+                let atom = GroundAtom { condition: policyc_ir::model::ConditionId(index as u32), args };
                 out.push(model.atom_name(&atom));
             }
         }

@@ -343,11 +343,13 @@ pub struct Monitor {
     pub max_active: u32,
     /// A skill was polled or cancelled while not started (an executor bug).
     pub misuse: u32,
+    /// Skill objects the run asked for (one per ground action of the policy).
+    pub skills_created: std::cell::Cell<u32>,
 }
 
 impl Monitor {
     pub fn new(inner: SymbolicWorld) -> Monitor {
-        Monitor { inner, active: 0, max_active: 0, misuse: 0 }
+        Monitor { inner, active: 0, max_active: 0, misuse: 0, skills_created: std::cell::Cell::new(0) }
     }
 }
 
@@ -394,6 +396,7 @@ impl Skill<Monitor> for MonitoredSkill {
 impl World for Monitor {
     fn maybe_skill(&self, name: &str) -> Option<Box<dyn Skill<Self>>> {
         let inner = self.inner.maybe_skill(name)?;
+        self.skills_created.set(self.skills_created.get() + 1);
         Some(Box::new(MonitoredSkill { inner, running: false }))
     }
     fn maybe_condition(&self, name: &str) -> Option<ConditionFn<Self>> {
