@@ -202,7 +202,15 @@ fn metrics_json_of_the_baseline() {
 
 #[test]
 fn diff_between_development_steps() {
-    let out = policyc(&["diff", "examples/fetch.pol", "examples/recharge.pol", "--target", "fsm", "--format", "json"]);
+    let out = policyc(&[
+        "diff",
+        "examples/fetch.pol",
+        "examples/recharge.pol",
+        "--target",
+        "fsm",
+        "--format",
+        "json",
+    ]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let value: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("JSON");
     assert_eq!(value["target"], "fsm");
@@ -286,8 +294,11 @@ fn run_chattering_policy_is_stopped_by_the_detector() {
 fn run_refuses_names_the_world_does_not_have() {
     let dir = temp_dir("names");
     let file = dir.join("kitchen.pol");
-    std::fs::write(&file, "use moma\nentity cube: Object\nentity kitchen: Location\ntask T { goal ObjectAt(cube, kitchen) }\n")
-        .expect("write");
+    std::fs::write(
+        &file,
+        "use moma\nentity cube: Object\nentity kitchen: Location\ntask T { goal ObjectAt(cube, kitchen) }\n",
+    )
+    .expect("write");
     let out = policyc(&["run", &file.display().to_string(), "--target", "bt"]);
     assert_eq!(out.status.code(), Some(1));
     let err = stderr(&out);
@@ -298,7 +309,8 @@ fn run_refuses_names_the_world_does_not_have() {
 fn batch_shards_merge_into_the_full_run() {
     let dir = temp_dir("batch");
     let run = |extra: &[&str], out: &Path| {
-        let mut args = vec!["batch", "examples/fetch.pol", "--targets", "bt,fsm", "--episodes", "2", "--jobs", "2"];
+        let mut args =
+            vec!["batch", "examples/fetch.pol", "--targets", "bt,fsm", "--episodes", "2", "--jobs", "2"];
         args.extend_from_slice(extra);
         let out_path = out.display().to_string();
         args.extend_from_slice(&["--out", &out_path]);

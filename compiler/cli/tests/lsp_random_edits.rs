@@ -161,7 +161,7 @@ fn random_position(rng: &mut Rng, text: &str) -> Value {
 #[test]
 fn a_thousand_random_edits_never_kill_the_server_and_ranges_stay_inside() {
     let (mut client, _) = Client::start(BIN);
-    let mut rng = Rng(0x5EED_0F_C0FFEE);
+    let mut rng = Rng(0x5EED_0FC0_FFEE);
     let mut texts = vec![String::new(), START.to_string()];
     client.open(URI, 1, START);
     let mut request_ids = Vec::new();

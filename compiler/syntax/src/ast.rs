@@ -5,9 +5,10 @@
 
 use crate::span::Span;
 
+/// A name as written. Names up to 24 bytes are stored inline (no allocation).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Ident {
-    pub name: String,
+    pub name: compact_str::CompactString,
     pub span: Span,
 }
 

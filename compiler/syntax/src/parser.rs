@@ -343,7 +343,7 @@ where
 {
     just(Token::Ident).map_with(move |_, e| {
         let span: Span = e.span();
-        Ident { name: text.get(span.range()).unwrap_or_default().to_owned(), span }
+        Ident { name: text.get(span.range()).unwrap_or_default().into(), span }
     })
 }
 

@@ -49,8 +49,11 @@ pub struct NavGrid {
     /// Distance from each cell centre to the nearest fixed body.
     clearance: Vec<f32>,
     /// Fields already computed, by (clearance in mm, goal cell).
-    fields: Mutex<BTreeMap<(u32, usize), Arc<Vec<u32>>>>,
+    fields: Mutex<FieldCache>,
 }
+
+/// Distance fields by (clearance in mm, goal cell).
+type FieldCache = BTreeMap<(u32, usize), Arc<Vec<u32>>>;
 
 /// Something temporary that blocks the floor (a person, a cart).
 #[derive(Clone, Copy, Debug, PartialEq)]

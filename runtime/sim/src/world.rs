@@ -997,7 +997,7 @@ impl SimWorld {
             let v = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
             let range = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let flat = (v[0] * v[0] + v[1] * v[1]).sqrt();
-            if range > CAMERA_RANGE || range < 1e-6 {
+            if !(1e-6..=CAMERA_RANGE).contains(&range) {
                 continue;
             }
             let bearing = crate::geometry::wrap_angle(v[1].atan2(v[0]) - heading);
@@ -1238,9 +1238,8 @@ impl SimWorld {
                     self.record(EventKind::Disturbance, "emergency stop pressed".to_string());
                 }
                 Disturbance::MoveCube { cube, to, when: MoveWhen::At(t) } if time >= t - 1e-9 => {
-                    if self.move_cube_by_person(&cube, &to) {
-                        self.disturbances[i].fired = true;
-                    }
+                    // Not while the robot holds the cube: the person tries again next tick.
+                    self.disturbances[i].fired = self.move_cube_by_person(&cube, &to);
                 }
                 _ => {}
             }

@@ -29,6 +29,9 @@ pub fn code_actions(snapshot: &Snapshot, params: CodeActionParams) -> Option<Cod
             continue;
         }
         let Some(edits) = text_edits(snapshot, diagnostic) else { continue };
+        // lsp-types keys `WorkspaceEdit::changes` by `Uri`, whose parser caches data in a
+        // `Cell`; the key is never mutated here, and the map has one entry.
+        #[allow(clippy::mutable_key_type)]
         let mut changes = HashMap::new();
         changes.insert(snapshot.uri.clone(), edits);
         actions.push(CodeActionOrCommand::CodeAction(CodeAction {

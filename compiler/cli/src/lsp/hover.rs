@@ -182,7 +182,7 @@ fn for_variable(snapshot: &Snapshot, task: usize, goal: usize) -> Option<Vec<Str
     let model = &snapshot.analysis.model;
     let task_name = &model.tasks.get(task)?.name;
     let decl = snapshot.ast()?.items.iter().find_map(|item| match item {
-        ast::Item::Task(decl) if &decl.name.name == task_name => Some(decl),
+        ast::Item::Task(decl) if decl.name.name == *task_name => Some(decl),
         _ => None,
     })?;
     let clause = decl.goals.get(goal)?.for_clause.as_ref()?;

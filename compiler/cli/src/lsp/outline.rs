@@ -79,7 +79,8 @@ fn item_symbols(snapshot: &Snapshot, item: &ast::Item) -> Vec<DocumentSymbol> {
                 .iter()
                 .filter_map(|goal| {
                     let text = snapshot.analysis.sources.slice(goal.atom.span);
-                    let name = if text.is_empty() { goal.atom.name.name.clone() } else { text.to_string() };
+                    let name =
+                        if text.is_empty() { goal.atom.name.name.to_string() } else { text.to_string() };
                     let detail = Some(goal.kind.keyword().to_string());
                     symbol(snapshot, &name, SymbolKind::EVENT, detail, goal.span, goal.atom.span)
                 })

@@ -214,7 +214,7 @@ pub fn apply_edits(text: &str, edits: &[Value]) -> String {
         })
         .collect();
     // Later edits first, so earlier offsets stay valid.
-    resolved.sort_by(|a, b| b.0.cmp(&a.0));
+    resolved.sort_by_key(|edit| std::cmp::Reverse(edit.0));
     let mut result = text.to_string();
     for (start, end, new_text) in resolved {
         result.replace_range(start..end, &new_text);

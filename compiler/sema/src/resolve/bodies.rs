@@ -152,7 +152,7 @@ impl<'a> Resolver<'a> {
                 .zip(&plan.param_types)
                 .filter_map(|(param, ty)| {
                     ty.map(|ty| policyc_ir::model::ParamDef {
-                        name: param.name.name.clone(),
+                        name: param.name.name.to_string(),
                         ty,
                         span: param.name.span,
                     })
@@ -160,7 +160,7 @@ impl<'a> Resolver<'a> {
                 .collect();
             debug_assert_eq!(id.index(), self.model.skills.len());
             self.model.skills.push(SkillDef {
-                name: decl.name.name.clone(),
+                name: decl.name.name.to_string(),
                 params,
                 pre,
                 post,
@@ -387,7 +387,7 @@ impl<'a> Resolver<'a> {
     fn condition_signature(&self, info_index: usize) -> String {
         let decl = self.condition_info[info_index].decl;
         if decl.params.is_empty() {
-            return decl.name.name.clone();
+            return decl.name.name.to_string();
         }
         let params: Vec<String> =
             decl.params.iter().map(|p| format!("{}: {}", p.name.name, p.ty.name)).collect();
@@ -501,7 +501,7 @@ impl<'a> Resolver<'a> {
         }
         if let Some(index) = plan.index {
             debug_assert_eq!(index, self.model.tasks.len());
-            self.model.tasks.push(Task { name: decl.name.name.clone(), goals, span: decl.name.span });
+            self.model.tasks.push(Task { name: decl.name.name.to_string(), goals, span: decl.name.span });
         }
     }
 

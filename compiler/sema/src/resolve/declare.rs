@@ -35,7 +35,7 @@ impl<'a> Resolver<'a> {
                 match self.types.maybe_insert(&decl.name.name, id) {
                     Ok(()) => {
                         self.model.types.push(TypeDef {
-                            name: decl.name.name.clone(),
+                            name: decl.name.name.to_string(),
                             supertype: None,
                             span: decl.name.span,
                         });
@@ -196,7 +196,11 @@ impl<'a> Resolver<'a> {
             match self.entities.maybe_insert(&name.name, EntityEntry { id, ty, span: name.span }) {
                 Ok(()) => {
                     if let (Some(id), Some(ty)) = (id, ty) {
-                        self.model.entities.push(EntityDef { name: name.name.clone(), ty, span: name.span });
+                        self.model.entities.push(EntityDef {
+                            name: name.name.to_string(),
+                            ty,
+                            span: name.span,
+                        });
                         self.entity_used.push(false);
                         self.define(Symbol::Entity(id), name.span);
                     }
@@ -253,7 +257,7 @@ impl<'a> Resolver<'a> {
             .iter()
             .zip(types)
             .map(|(param, ty)| {
-                ty.map(|ty| ParamDef { name: param.name.name.clone(), ty, span: param.name.span })
+                ty.map(|ty| ParamDef { name: param.name.name.to_string(), ty, span: param.name.span })
             })
             .collect()
     }
@@ -277,7 +281,7 @@ impl<'a> Resolver<'a> {
             Some(params) => {
                 let id = ConditionId(self.model.conditions.len() as u32);
                 self.model.conditions.push(ConditionDef {
-                    name: decl.name.name.clone(),
+                    name: decl.name.name.to_string(),
                     params,
                     exclusive: decl.exclusive.is_some(),
                     span: decl.name.span,

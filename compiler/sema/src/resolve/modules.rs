@@ -62,7 +62,7 @@ pub(super) fn load_used_modules(
                             policyc_syntax::parser::parse(file, &sources.get(file).text);
                         diagnostics.extend(parse_diagnostics);
                         asts.push((file, tree));
-                        module_names.insert(file, module.name.clone());
+                        module_names.insert(file, module.name.to_string());
                         symbols.definitions.push((Symbol::Module(file), Span::new(file, 0, 0)));
                         // Visit the new module's own `use`s before going on with this file.
                         stack.push((asts.len() - 1, 0));
@@ -70,7 +70,7 @@ pub(super) fn load_used_modules(
                     }
                     None => Lookup::Unknown,
                 };
-                lookups.insert(module.name.clone(), lookup);
+                lookups.insert(module.name.to_string(), lookup);
                 lookup
             }
         };

@@ -65,11 +65,11 @@ pub struct GoalShape(pub &'static str, pub AtomShape, pub Option<(String, String
 
 fn atom_shape(atom: &Atom) -> AtomShape {
     AtomShape(
-        atom.name.name.clone(),
+        atom.name.name.to_string(),
         atom.args
             .iter()
             .map(|term| match term {
-                Term::Name(ident) => Some(ident.name.clone()),
+                Term::Name(ident) => Some(ident.name.to_string()),
                 Term::Wildcard(_) => None,
             })
             .collect(),
@@ -80,7 +80,7 @@ fn goal_shape(goal: &Goal) -> GoalShape {
     GoalShape(
         goal.kind.keyword(),
         atom_shape(&goal.atom),
-        goal.for_clause.as_ref().map(|f| (f.var.name.clone(), f.ty.name.clone())),
+        goal.for_clause.as_ref().map(|f| (f.var.name.to_string(), f.ty.name.to_string())),
     )
 }
 
@@ -88,19 +88,21 @@ pub fn shape(file: &File) -> Vec<Shape> {
     file.items
         .iter()
         .map(|item| match item {
-            Item::Use(d) => Shape::Use(d.module.name.clone()),
-            Item::Type(d) => Shape::Type(d.name.name.clone(), d.supertype.as_ref().map(|s| s.name.clone())),
+            Item::Use(d) => Shape::Use(d.module.name.to_string()),
+            Item::Type(d) => {
+                Shape::Type(d.name.name.to_string(), d.supertype.as_ref().map(|s| s.name.to_string()))
+            }
             Item::Entity(d) => {
-                Shape::Entity(d.names.iter().map(|n| n.name.clone()).collect(), d.ty.name.clone())
+                Shape::Entity(d.names.iter().map(|n| n.name.to_string()).collect(), d.ty.name.to_string())
             }
             Item::Condition(d) => Shape::Condition(
-                d.name.name.clone(),
-                d.params.iter().map(|p| (p.name.name.clone(), p.ty.name.clone())).collect(),
+                d.name.name.to_string(),
+                d.params.iter().map(|p| (p.name.name.to_string(), p.ty.name.to_string())).collect(),
                 d.exclusive.is_some(),
             ),
             Item::Skill(d) => Shape::Skill(
-                d.name.name.clone(),
-                d.params.iter().map(|p| (p.name.name.clone(), p.ty.name.clone())).collect(),
+                d.name.name.to_string(),
+                d.params.iter().map(|p| (p.name.name.to_string(), p.ty.name.to_string())).collect(),
                 d.clauses
                     .iter()
                     .map(|clause| match clause {
@@ -111,7 +113,7 @@ pub fn shape(file: &File) -> Vec<Shape> {
                     })
                     .collect(),
             ),
-            Item::Task(d) => Shape::Task(d.name.name.clone(), d.goals.iter().map(goal_shape).collect()),
+            Item::Task(d) => Shape::Task(d.name.name.to_string(), d.goals.iter().map(goal_shape).collect()),
             Item::Error(_) => Shape::Error,
         })
         .collect()
