@@ -48,6 +48,37 @@ pub fn large_policy() -> String {
     text
 }
 
+/// The worst case for the protocol: the same size, but 3,000 entities and most skills unused,
+/// so every check publishes about 3,300 `unused-declaration` warnings (~1 MB of JSON).
+pub fn large_policy_with_warnings() -> String {
+    let mut text = String::from("// A large generated domain full of unused declarations.\nuse moma\n\n");
+    for i in 0..500 {
+        let _ = writeln!(text, "type Part{i}: Object");
+    }
+    for i in 0..3_000 {
+        let _ = writeln!(text, "entity part{i}: Part{}", i % 500);
+    }
+    for i in 0..800 {
+        let _ = writeln!(text, "condition Stage{i}(o: Object)");
+    }
+    for i in 0..800 {
+        let pre = if i % 50 == 0 { "RobotAt(o)".to_string() } else { format!("Stage{}(o)", i - 1) };
+        let _ = writeln!(
+            text,
+            "skill Work{i}(o: Object) {{\n    pre  {pre}\n    post Stage{i}(o)\n    cost 2\n}}"
+        );
+    }
+    text.push_str("\ntask Assemble {\n    always BatteryOk\n");
+    for i in 0..200 {
+        let _ = writeln!(text, "    goal Stage{}(part{i})", 19 + 50 * (i % 16));
+    }
+    text.push_str("}\n");
+    while text.lines().count() < 10_000 {
+        text.push_str("// padding\n");
+    }
+    text
+}
+
 /// The compiler alone on the same text, for comparison: what the server cannot make faster.
 fn analyze_only(c: &mut Criterion) {
     let text = large_policy();
@@ -57,15 +88,15 @@ fn analyze_only(c: &mut Criterion) {
     });
 }
 
-fn did_change_to_diagnostics(c: &mut Criterion) {
-    let text = large_policy();
+/// Time from a one-character `didChange` to the `publishDiagnostics` of that version.
+fn bench_typing(c: &mut Criterion, name: &str, text: &str) {
     assert_eq!(text.lines().count(), 10_000);
     let (mut client, _) = Client::start(env!("CARGO_BIN_EXE_policyc"));
-    client.open(URI, 1, &text);
+    client.open(URI, 1, text);
     let first = client.diagnostics(URI, 1);
-    eprintln!("large.pol: {} lines, {} bytes, {} diagnostics", text.lines().count(), text.len(), first.len());
+    eprintln!("{name}: {} lines, {} bytes, {} diagnostics", text.lines().count(), text.len(), first.len());
     let mut version = 1;
-    c.bench_function("lsp didChange→publishDiagnostics (10k lines)", |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             version += 1;
             // A one-character edit, as when typing: the text differs in every version.
@@ -78,9 +109,21 @@ fn did_change_to_diagnostics(c: &mut Criterion) {
     assert!(status.success(), "the server exited with {status}");
 }
 
+fn did_change_to_diagnostics(c: &mut Criterion) {
+    bench_typing(c, "lsp didChange→publishDiagnostics (10k lines)", &large_policy());
+}
+
+fn did_change_to_many_warnings(c: &mut Criterion) {
+    bench_typing(
+        c,
+        "lsp didChange→publishDiagnostics (10k lines, 3k warnings)",
+        &large_policy_with_warnings(),
+    );
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = did_change_to_diagnostics, analyze_only
+    targets = did_change_to_diagnostics, analyze_only, did_change_to_many_warnings
 }
 criterion_main!(benches);

@@ -458,3 +458,26 @@ fn semantic_tokens_classify_names_by_what_they_resolve_to() {
     );
     assert!(client.shutdown().success());
 }
+
+#[test]
+fn hover_on_types_tasks_for_variables_and_modules() {
+    let (mut client, _) = Client::start(BIN);
+    let text = "use moma\nentity a, b: Object\ntask Tidy {\n    goal InHand(o) for o: Object\n}\n";
+    client.open(URI, 1, text);
+    client.diagnostics(URI, 1);
+    let hover_text = |client: &mut Client, needle: &str, n: usize| -> String {
+        let hover = client.request("textDocument/hover", at(URI, position_of(text, needle, n, 0)));
+        hover["contents"]["value"].as_str().unwrap_or("").to_string()
+    };
+    let value = hover_text(&mut client, "Object", 0);
+    assert!(value.contains("type Object: Location"), "{value}");
+    assert!(value.contains("entities: `a`, `b`"), "{value}");
+    let value = hover_text(&mut client, "Tidy", 0);
+    assert!(value.contains("task Tidy"), "{value}");
+    assert!(value.contains("1. goal `InHand(a)`\n2. goal `InHand(b)`"), "{value}");
+    let value = hover_text(&mut client, "o)", 0);
+    assert!(value.contains("for o: Object"), "{value}");
+    let value = hover_text(&mut client, "moma", 0);
+    assert!(value.contains("the embedded standard library `<stdlib>/moma.pol`"), "{value}");
+    assert!(client.shutdown().success());
+}

@@ -158,6 +158,25 @@ fn random_position(rng: &mut Rng, text: &str) -> Value {
     json!({ "line": line, "character": character })
 }
 
+/// Assert every range of one publication lies inside the text of its version; returns how
+/// many diagnostics were checked.
+fn check_ranges(text: &str, version: i64, diagnostics: &[Value]) -> usize {
+    for diagnostic in diagnostics {
+        let range = &diagnostic["range"];
+        let (start, end) = (&range["start"], &range["end"]);
+        assert!(inside(text, start) && inside(text, end), "{range} outside version {version}: {text:?}");
+        let key = |p: &Value| (p["line"].as_u64(), p["character"].as_u64());
+        assert!(key(start) <= key(end), "{range} is reversed");
+        for related in diagnostic["relatedInformation"].as_array().into_iter().flatten() {
+            if related["location"]["uri"] == URI {
+                let range = &related["location"]["range"];
+                assert!(inside(text, &range["start"]) && inside(text, &range["end"]), "related {range}");
+            }
+        }
+    }
+    diagnostics.len()
+}
+
 #[test]
 fn a_thousand_random_edits_never_kill_the_server_and_ranges_stay_inside() {
     let (mut client, _) = Client::start(BIN);
@@ -165,6 +184,8 @@ fn a_thousand_random_edits_never_kill_the_server_and_ranges_stay_inside() {
     let mut texts = vec![String::new(), START.to_string()];
     client.open(URI, 1, START);
     let mut request_ids = Vec::new();
+    let mut checked = 0;
+    let mut published = 0;
     for step in 0..EDITS {
         let next = edit(&mut rng, texts.last().unwrap());
         let version = texts.len() as i64;
@@ -189,44 +210,38 @@ fn a_thousand_random_edits_never_kill_the_server_and_ranges_stay_inside() {
             };
             request_ids.push((client.send_request(method, params), method));
         }
+        // Most edits stream without waiting (so checks are coalesced); every tenth waits for its
+        // diagnostics, so a hundred versions are certainly published and checked.
+        if step % 10 == 9 {
+            let diagnostics = client.diagnostics(URI, version);
+            checked += check_ranges(&texts[version as usize], version, &diagnostics);
+            published += 1;
+        }
     }
     let last = texts.len() as i64 - 1;
-    client.diagnostics(URI, last);
+    if (EDITS - 1) % 10 != 9 {
+        let diagnostics = client.diagnostics(URI, last);
+        checked += check_ranges(&texts[last as usize], last, &diagnostics);
+    }
     for (id, method) in request_ids {
         let response = client.response(id);
         assert!(response.get("error").is_none(), "`{method}` failed: {response}");
     }
     assert!(client.is_alive(), "the server died");
 
-    let published = client.drain(|m| m["method"] == "textDocument/publishDiagnostics");
+    let others = client.drain(|m| m["method"] == "textDocument/publishDiagnostics");
     let mut versions = Vec::new();
-    let mut checked = 0;
-    for message in &published {
+    for message in &others {
         let version = message["params"]["version"].as_i64().unwrap();
         versions.push(version);
-        let text = &texts[version as usize];
-        for diagnostic in message["params"]["diagnostics"].as_array().unwrap() {
-            let range = &diagnostic["range"];
-            assert!(
-                inside(text, &range["start"]) && inside(text, &range["end"]),
-                "{range} outside version {version}"
-            );
-            let (start, end) = (&range["start"], &range["end"]);
-            assert!(
-                (start["line"].as_u64(), start["character"].as_u64())
-                    <= (end["line"].as_u64(), end["character"].as_u64())
-            );
-            for related in diagnostic["relatedInformation"].as_array().into_iter().flatten() {
-                if related["location"]["uri"] == URI {
-                    let range = &related["location"]["range"];
-                    assert!(inside(text, &range["start"]) && inside(text, &range["end"]), "related {range}");
-                }
-            }
-            checked += 1;
-        }
+        let diagnostics = message["params"]["diagnostics"].as_array().unwrap();
+        checked += check_ranges(&texts[version as usize], version, diagnostics);
     }
     assert!(versions.windows(2).all(|w| w[0] < w[1]), "stale diagnostics published: {versions:?}");
-    assert!(checked > 0, "random edits produced no diagnostics at all");
-    eprintln!("{} of {EDITS} versions published, {checked} diagnostic ranges checked", published.len());
+    assert!(checked > 100, "random edits produced only {checked} diagnostics");
+    eprintln!(
+        "{} of {EDITS} versions published, {checked} diagnostic ranges checked",
+        published + others.len()
+    );
     assert!(client.shutdown().success());
 }

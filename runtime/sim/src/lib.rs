@@ -46,6 +46,8 @@
 //!   `Skill::failure_reason`: "path blocked", "out of reach", "grasp slipped", ...
 //! - [`Recorder`], [`RunStats`], [`LiveStatus`] (`record.rs`): the path coloured by skill
 //!   and the events for [`plot::render_svg`], summary numbers, a progress-line snapshot.
+//! - [`run_episode`] (`episode.rs`): one whole episode of a compiled policy in a fresh world
+//!   (build, bind, run, collect); what `policyc run`, `policyc batch` and the benchmarks call.
 //!
 //! # Semantics worth knowing
 //!
@@ -61,6 +63,7 @@
 //! - Determinism: rapier's enhanced determinism, integer-cost planning, a seeded SplitMix64;
 //!   [`SimWorld::state_digest`] hashes the dynamic state bit for bit.
 
+pub mod episode;
 pub mod geometry;
 pub mod lab;
 pub mod nav;
@@ -72,6 +75,7 @@ pub mod skills;
 pub mod spec;
 pub mod world;
 
+pub use episode::{run_episode, run_episode_observed, EpisodeError, EpisodeResult};
 pub use lab::Lab;
 pub use record::{Event, EventKind, LiveStatus, PathSample, Recorder, RunStats};
 pub use scenario::{Disturbance, Scenario, ScenarioError, NAMED_SCENARIOS};

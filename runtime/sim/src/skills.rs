@@ -13,7 +13,7 @@ use crate::record::EventKind;
 use crate::spec::Role;
 use crate::world::{ArmConfig, NavStatus, ObjectRef, SimWorld};
 use policyc_ir::model::EntityId;
-use policyc_runtime::skill::{Skill, Status};
+use policyc_runtime::skill::{Skill, Status, World};
 
 /// A fresh instance of the skill called `name`.
 pub(crate) fn maybe_skill(name: &str) -> Option<Box<dyn Skill<SimWorld>>> {
@@ -90,28 +90,59 @@ pub struct MoveTo {
     run: Run,
     profile: NavProfile,
     failed: Option<String>,
+    /// A target cube still falling (just dropped): wait until this time for it to land
+    /// before planning, rather than fail because it lies nowhere yet.
+    landing: Option<(ObjectRef, f64)>,
 }
+
+/// Seconds a MoveTo waits for a falling target cube to land (a drop takes well under one).
+const LANDING_WAIT: f64 = 3.0;
 
 impl MoveTo {
     fn new(label: &'static str, profile: NavProfile) -> Self {
-        MoveTo { run: Run { label, reason: None }, profile, failed: None }
+        MoveTo { run: Run { label, reason: None }, profile, failed: None, landing: None }
+    }
+
+    fn begin(&self, world: &mut SimWorld, target: ObjectRef) -> Result<(), String> {
+        let goal = world.target_pose(target)?;
+        world.note_move_start(goal);
+        world.begin_navigation(goal, self.profile)
     }
 }
 
 impl Skill<SimWorld> for MoveTo {
     fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
         self.run.started(world, args);
+        self.landing = None;
         self.failed = early((|| {
             let target = world.arg(args, 0)?;
-            let goal = world.target_pose(target)?;
-            world.note_move_start(goal);
-            world.begin_navigation(goal, self.profile)
+            if let ObjectRef::Cube(c) = target {
+                if world.held_cube() != Some(c)
+                    && !world.cube_resting(c)
+                    && world.target_pose(target).is_err()
+                {
+                    self.landing = Some((target, world.time() + LANDING_WAIT));
+                    return Ok(());
+                }
+            }
+            self.begin(world, target)
         })());
     }
 
     fn poll(&mut self, world: &mut SimWorld) -> Status {
         if let Some(reason) = self.failed.take() {
             return self.run.fail(world, reason);
+        }
+        if let Some((target, deadline)) = self.landing {
+            let landed = world.target_pose(target).is_ok();
+            if !landed && world.time() < deadline {
+                return Status::Running;
+            }
+            self.landing = None;
+            if let Err(reason) = self.begin(world, target) {
+                world.stop_base();
+                return self.run.fail(world, reason);
+            }
         }
         match world.navigation() {
             NavStatus::Moving => Status::Running,
@@ -127,6 +158,7 @@ impl Skill<SimWorld> for MoveTo {
     }
 
     fn cancel(&mut self, world: &mut SimWorld) {
+        self.landing = None;
         world.stop_base();
         self.run.cancelled(world);
     }

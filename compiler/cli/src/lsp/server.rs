@@ -335,11 +335,10 @@ impl Server {
             "textDocument/didChange" => {
                 if let Ok(params) = serde_json::from_value::<DidChangeTextDocumentParams>(notification.params)
                 {
-                    // Full sync: the last change holds the whole new text.
-                    if let Some(change) = params.content_changes.into_iter().last() {
-                        let document = params.text_document;
-                        self.set_text(document.uri, document.version, Arc::from(change.text));
-                    }
+                    let uri = params.text_document.uri;
+                    let Some(document) = self.documents.get(uri.as_str()) else { return };
+                    let text = apply_changes(&document.text, params.content_changes);
+                    self.set_text(uri, params.text_document.version, Arc::from(text));
                 }
             }
             "textDocument/didSave" => {
@@ -447,6 +446,24 @@ impl Server {
     }
 }
 
+/// The text after a `didChange`. The server asks for full sync, so each change is normally the
+/// whole text; a client that sends ranged (incremental) changes anyway is served too.
+fn apply_changes(text: &str, changes: Vec<lsp_types::TextDocumentContentChangeEvent>) -> String {
+    let mut text = text.to_string();
+    for change in changes {
+        match change.range {
+            None => text = change.text,
+            Some(range) => {
+                let lines = super::position::LineIndex::new(&text);
+                let start = lines.offset(&text, range.start);
+                let end = lines.offset(&text, range.end).max(start);
+                text.replace_range(start..end, &change.text);
+            }
+        }
+    }
+    text
+}
+
 /// The text of a panic payload (`panic!("…")` gives a `&str` or a `String`).
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     if let Some(text) = payload.downcast_ref::<&str>() {
@@ -498,6 +515,21 @@ mod tests {
         ));
         let response = next_response(&client);
         assert_eq!(response.response_result.err().map(|e| e.code), Some(ErrorCode::MethodNotFound as i32));
+    }
+
+    #[test]
+    fn ranged_changes_are_applied_in_order_and_full_ones_replace_the_text() {
+        use lsp_types::{Position, Range, TextDocumentContentChangeEvent};
+        let ranged = |line, from, to, text: &str| TextDocumentContentChangeEvent {
+            range: Some(Range::new(Position::new(line, from), Position::new(line, to))),
+            range_length: None,
+            text: text.to_string(),
+        };
+        let text =
+            apply_changes("entity café: Objct\n", vec![ranged(0, 13, 18, "Object"), ranged(0, 7, 11, "tea")]);
+        assert_eq!(text, "entity tea: Object\n");
+        let full = TextDocumentContentChangeEvent { range: None, range_length: None, text: "type A".into() };
+        assert_eq!(apply_changes("anything", vec![full, ranged(0, 6, 6, "B")]), "type AB");
     }
 
     #[test]

@@ -226,4 +226,22 @@ mod tests {
         assert_eq!(related[0].message, "first definition");
         assert_eq!(related[0].location.range, Range::new(Position::new(0, 0), Position::new(0, 4)));
     }
+
+    #[test]
+    fn a_problem_inside_the_stdlib_is_shown_at_the_use_line() {
+        let stdlib = StdlibDocument::materialize();
+        let stdlib_uri = stdlib.as_ref().map(|s| s.uri.as_str().to_string());
+        let snapshot = Snapshot::analyze(uri(), 1, "// the domain\nuse moma\n", stdlib, false);
+        let Some(moma) = snapshot.analysis.sources.maybe_find(policyc_sema::MOMA_NAME) else {
+            panic!("`use moma` loads the stdlib");
+        };
+        let inside =
+            Diagnostic::new(Code::UnusedDeclaration, "condition `Safe` is never used", Span::new(moma, 0, 4));
+        let converted = snapshot.lsp_diagnostic(&inside);
+        assert_eq!(converted.range.start.line, 1, "on the `use moma` line");
+        assert_eq!(converted.range.end.line, 1);
+        assert_eq!(converted.message, "in <stdlib>/moma.pol: condition `Safe` is never used");
+        let related = converted.related_information.unwrap_or_default();
+        assert_eq!(related.first().map(|r| r.location.uri.as_str().to_string()), stdlib_uri);
+    }
 }

@@ -1,0 +1,127 @@
+//! One simulated episode, start to end: the single way `policyc run`, `policyc batch`, the
+//! benchmarks and the tests run a compiled policy against the physics lab.
+//!
+//! ```
+//! use policyc_runtime::{NoTrace, Policy, RunConfig};
+//! use policyc_sim::episode::run_episode;
+//! use policyc_sim::{Lab, Scenario};
+//!
+//! let text = "use moma\nentity cube: Object\nentity delivery: Location\n\
+//!             task Fetch { goal ObjectAt(cube, delivery) }\n";
+//! let analysis = policyc_sema::analyze("fetch.pol", text, &policyc_sema::Stdlib, Default::default());
+//! let bt = analysis.bts[0].as_ref().expect("the task has a BT");
+//! let lab = Lab::default_lab().expect("the embedded lab loads");
+//! let scenario = Scenario::named("grasp-failure").expect("a built-in scenario");
+//! let config = RunConfig { max_ticks: policyc_sim::ticks_for(900.0), ..RunConfig::default() };
+//!
+//! let episode = run_episode(&Policy::Bt(bt), &analysis.model, lab, &scenario, 0, &config, &mut NoTrace)
+//!     .expect("the lab has every object and skill the policy names");
+//! assert!(episode.summary.is_success());
+//! assert_eq!(episode.stats.grasp_failures, 1);
+//! ```
+//!
+//! Everything that can go wrong before the first tick is an [`EpisodeError`]: a scenario that
+//! names objects the world lacks, policy entities the world lacks, skills or conditions with
+//! no implementation. What happens during the run (failures, tick limit, chattering) is in the
+//! [`RunSummary`], not an error.
+
+use crate::record::RunStats;
+use crate::scenario::{Scenario, ScenarioError};
+use crate::world::{BindError, SimWorld};
+use crate::Lab;
+use policyc_ir::model::Model;
+use policyc_runtime::{MissingImplementations, Policy, RunConfig, RunSummary, Session, Step, TraceSink};
+use std::fmt;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What one episode produced.
+#[derive(Debug)]
+pub struct EpisodeResult {
+    /// How the run ended and what the policy did (the runtime's view).
+    pub summary: RunSummary,
+    /// What the robot did in the world: distance, recharges, grasps, battery (the world's view).
+    pub stats: RunStats,
+    /// The world at the end: its recorder holds the path and events for [`crate::plot::render_svg`].
+    pub world: SimWorld,
+    /// Wall-clock seconds the episode took (binding included), for the real-time factor.
+    pub wall_seconds: f64,
+}
+
+impl EpisodeResult {
+    /// Simulated seconds per wall-clock second (0 when too fast to measure).
+    pub fn real_time_factor(&self) -> f64 {
+        if self.wall_seconds > 0.0 {
+            self.stats.sim_time / self.wall_seconds
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Why an episode could not start.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EpisodeError {
+    /// The scenario names a cube or surface the world does not have (with its file and line).
+    Scenario(ScenarioError),
+    /// Policy entities that name nothing in the world (listing what the world offers).
+    Binding(BindError),
+    /// Skills or conditions the policy uses that the simulator does not implement.
+    Missing { task: String, missing: MissingImplementations },
+}
+
+impl fmt::Display for EpisodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EpisodeError::Scenario(error) => write!(f, "{error}"),
+            EpisodeError::Binding(error) => write!(f, "{error}"),
+            EpisodeError::Missing { task, missing } => write!(f, "cannot run `{task}`: {missing}"),
+        }
+    }
+}
+
+impl std::error::Error for EpisodeError {}
+
+/// Run `policy` (compiled from `model`) in a fresh world built from `lab` under `scenario`
+/// with `seed`, until the runtime ends it (goal, failure, chattering, or
+/// `config.max_ticks`; see [`crate::ticks_for`] for a time budget), recording into `trace`
+/// (pass [`policyc_runtime::NoTrace`] for speed).
+pub fn run_episode(
+    policy: &Policy<'_>,
+    model: &Model,
+    lab: Arc<Lab>,
+    scenario: &Scenario,
+    seed: u64,
+    config: &RunConfig,
+    trace: &mut dyn TraceSink,
+) -> Result<EpisodeResult, EpisodeError> {
+    run_episode_observed(policy, model, lab, scenario, seed, config, trace, &mut |_, _| {})
+}
+
+/// [`run_episode`], calling `after_tick(world, ticks_so_far)` after every tick that does not
+/// end the run: for a live progress line (`world.live_status()`) or checks in tests.
+#[allow(clippy::too_many_arguments)] // run_episode's arguments plus the observer
+pub fn run_episode_observed(
+    policy: &Policy<'_>,
+    model: &Model,
+    lab: Arc<Lab>,
+    scenario: &Scenario,
+    seed: u64,
+    config: &RunConfig,
+    trace: &mut dyn TraceSink,
+    after_tick: &mut dyn FnMut(&SimWorld, u64),
+) -> Result<EpisodeResult, EpisodeError> {
+    let started = Instant::now();
+    let mut world = SimWorld::new(lab, scenario, seed).map_err(EpisodeError::Scenario)?;
+    world.bind(model).map_err(EpisodeError::Binding)?;
+    let mut session = Session::new(policy, model, &world, config)
+        .map_err(|missing| EpisodeError::Missing { task: policy.task_name().to_string(), missing })?;
+    // Bounded: `Session::step` ends the run after `config.max_ticks` ticks at the latest.
+    let summary = loop {
+        match session.step(&mut world, trace) {
+            Step::Ended(summary) => break summary,
+            Step::Continue(_) => after_tick(&world, session.ticks()),
+        }
+    };
+    Ok(EpisodeResult { summary, stats: world.stats(), world, wall_seconds: started.elapsed().as_secs_f64() })
+}
