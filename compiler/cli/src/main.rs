@@ -33,6 +33,7 @@ pub enum Allow {
 enum Command {
     /// Check files and print diagnostics (exit 1 on errors).
     Check {
+        /// Policy files (.pol).
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// Turn these errors into warnings.
@@ -41,6 +42,7 @@ enum Command {
     },
     /// Format files in place with the canonical layout (comments are kept).
     Fmt {
+        /// Policy files (.pol).
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// Change nothing; exit 1 naming the files that would change.

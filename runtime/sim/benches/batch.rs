@@ -72,9 +72,8 @@ fn batch(c: &mut Criterion) {
         }
     }
 
-    let pool_of = |threads: usize| {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool")
-    };
+    let pool_of =
+        |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
     for threads in [1, JOBS] {
         let pool = pool_of(threads);
         let started = Instant::now();

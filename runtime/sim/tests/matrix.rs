@@ -43,8 +43,6 @@ fn skills_needed(scenario: &str) -> &'static [&'static str] {
         "nav-blocked" => &["MoveTo"],
         "grasp-failure" => &["Pick"],
         "cube-dropped" => &["Pick", "Place"],
-        "cube-moved-after-done" => &["Pick", "Place"],
-        "emergency" => &["ShutDown"],
         _ => &[],
     }
 }
@@ -219,13 +217,9 @@ struct Sweep {
 }
 
 impl Sweep {
-    fn case(&self, example: &Example, target: &str, scenario: &str) -> &Case {
-        let key = self
-            .cases
-            .keys()
-            .find(|(name, t, s)| name == &example.name && *t == target && *s == scenario)
-            .unwrap_or_else(|| panic!("no case {} {target} {scenario}", example.name));
-        &self.cases[key]
+    fn case(&self, example: &Example, target: &'static str, scenario: &'static str) -> &Case {
+        let key = (example.name.clone(), target, scenario);
+        self.cases.get(&key).unwrap_or_else(|| panic!("no case {key:?}"))
     }
 
     fn example(&self, file: &str) -> &Example {
@@ -288,15 +282,16 @@ fn sweep() -> &'static Sweep {
         let cases = Mutex::new(BTreeMap::new());
         std::thread::scope(|scope| {
             for _ in 0..WORKERS {
-                scope.spawn(|| loop {
-                    let Some(&(index, target, scenario)) = jobs.get(next.fetch_add(1, Ordering::Relaxed))
-                    else {
-                        break;
-                    };
-                    let example = &examples[index];
-                    let case = run_case(&lab, example, target, scenario);
-                    let key = (example.name.clone(), target, scenario);
-                    cases.lock().unwrap_or_else(|poison| poison.into_inner()).insert(key, case);
+                // Each worker takes the next job until none is left.
+                scope.spawn(|| {
+                    while let Some(&(index, target, scenario)) =
+                        jobs.get(next.fetch_add(1, Ordering::Relaxed))
+                    {
+                        let example = &examples[index];
+                        let case = run_case(&lab, example, target, scenario);
+                        let key = (example.name.clone(), target, scenario);
+                        cases.lock().unwrap_or_else(|poison| poison.into_inner()).insert(key, case);
+                    }
                 });
             }
         });
@@ -486,7 +481,12 @@ fn the_one_skill_check_catches_overlaps_and_a_robot_driving_on_its_own() {
     let start = |action: &'static str| TraceEvent::SkillStart { tick: 3, action: action.into(), node: 0 };
     slot.on_event(&start("MoveTo(cube)"));
     slot.on_event(&start("Pick(cube)"));
-    slot.on_event(&TraceEvent::SkillCancel { tick: 4, action: "MoveTo(cube)".into(), node: 0, reason: "".into() });
+    slot.on_event(&TraceEvent::SkillCancel {
+        tick: 4,
+        action: "MoveTo(cube)".into(),
+        node: 0,
+        reason: "".into(),
+    });
     assert_eq!(
         slot.violations,
         [
@@ -507,6 +507,14 @@ fn the_one_skill_check_catches_overlaps_and_a_robot_driving_on_its_own() {
         policyc_runtime::World::advance(&mut world);
         slot.on_tick(&world, tick);
     }
-    assert!(slot.violations.iter().any(|v| v.contains("the robot runs Some(\"MoveTo\")")), "{:?}", slot.violations);
-    assert!(slot.violations.iter().any(|v| v.contains("the base moved while no skill ran")), "{:?}", slot.violations);
+    assert!(
+        slot.violations.iter().any(|v| v.contains("the robot runs Some(\"MoveTo\")")),
+        "{:?}",
+        slot.violations
+    );
+    assert!(
+        slot.violations.iter().any(|v| v.contains("the base moved while no skill ran")),
+        "{:?}",
+        slot.violations
+    );
 }

@@ -19,6 +19,7 @@ use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct BatchArgs {
+    /// The policy file (.pol).
     file: PathBuf,
     /// Comma-separated targets.
     #[arg(long, value_delimiter = ',', default_value = "bt,fsm,hfsm")]

@@ -51,6 +51,7 @@ pub enum Emit {
 
 #[derive(clap::Args)]
 pub struct CompileArgs {
+    /// The policy file (.pol).
     file: PathBuf,
     #[arg(long, value_enum)]
     target: Target,

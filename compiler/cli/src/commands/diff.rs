@@ -12,7 +12,9 @@ use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct DiffArgs {
+    /// The policy before the change (.pol).
     old: PathBuf,
+    /// The policy after the change (.pol).
     new: PathBuf,
     #[arg(long, value_enum, default_value = "fsm")]
     target: super::compile::Target,

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct MetricsArgs {
+    /// The policy file (.pol).
     file: PathBuf,
     /// Only this target (default: all four, plus the effort).
     #[arg(long, value_enum)]

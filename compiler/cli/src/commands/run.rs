@@ -20,6 +20,7 @@ pub const EXIT_RUN_FAILED: u8 = 3;
 
 #[derive(clap::Args, Clone)]
 pub struct RunArgs {
+    /// The policy file (.pol).
     pub file: PathBuf,
     #[arg(long, value_enum)]
     pub target: super::compile::Target,

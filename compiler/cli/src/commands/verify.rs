@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct VerifyArgs {
+    /// The policy file (.pol).
     file: PathBuf,
     /// The task to verify when the file has several.
     #[arg(long)]

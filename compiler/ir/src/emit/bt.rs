@@ -46,6 +46,7 @@
 //! declares every Action and Condition ID used, with one `<input_port>` per parameter, so
 //! BT.CPP can load the file once the IDs are registered and Groot2 can open it.
 
+use super::{dot_escape, xml_escape};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
@@ -88,21 +89,6 @@ pub fn text(model: &Model, bt: &Bt) -> String {
             }
         }
         out.push('\n');
-    }
-    out
-}
-
-/// Escape for a double-quoted dot string.
-fn dot_escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\r' => {}
-            c => out.push(c),
-        }
     }
     out
 }
@@ -254,22 +240,6 @@ pub fn json(model: &Model, bt: &Bt) -> String {
         out.push('}');
     }
     out.push_str(if bt.nodes.is_empty() { "]\n}\n" } else { "\n  ]\n}\n" });
-    out
-}
-
-/// Escape for an XML attribute value or text.
-fn xml_escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
-    }
     out
 }
 

@@ -25,6 +25,7 @@
 //! State ids in SCXML are XML IDs, so names are sanitised (`MoveTo(cube)` → `MoveTo_cube`) and
 //! the readable name is kept in a comment.
 
+use super::{dot_escape, xml_escape};
 use std::collections::HashMap;
 use std::fmt::Write;
 
@@ -105,20 +106,6 @@ pub fn fsm_text(fsm: &Fsm, model: &Model) -> String {
     }
     if fsm.plan.end != PlanEnd::Success {
         let _ = writeln!(out, "\nnote: the nominal plan ends with `{}`", plan_end_name(fsm.plan.end));
-    }
-    out
-}
-
-/// Escape a string for a double-quoted dot id or label.
-fn dot_escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            _ => out.push(c),
-        }
     }
     out
 }
@@ -239,22 +226,6 @@ pub fn fsm_json(fsm: &Fsm, model: &Model) -> Value {
         "states": states,
         "transitions": transitions,
     })
-}
-
-/// Escape text for an XML attribute value or text node.
-fn xml_escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            _ => out.push(c),
-        }
-    }
-    out
 }
 
 /// Text safe inside an XML comment (no `--`).
