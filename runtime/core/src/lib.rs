@@ -60,6 +60,7 @@
 pub mod chatter;
 mod engine;
 mod exec;
+pub mod rng;
 pub mod skill;
 pub mod symbolic;
 pub mod trace;

@@ -69,7 +69,6 @@ pub mod lab;
 pub mod nav;
 pub mod plot;
 pub mod record;
-pub mod rng;
 pub mod scenario;
 pub mod skills;
 pub mod spec;

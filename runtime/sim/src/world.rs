@@ -12,7 +12,7 @@ use crate::geometry::{Footprint, Point, Pose2};
 use crate::lab::Lab;
 use crate::nav::{NavProfile, TemporaryObstacle, MOVE_PROFILE};
 use crate::record::{EventKind, LiveStatus, Recorder, RunStats};
-use crate::rng::SplitMix64;
+use policyc_runtime::rng::SplitMix64;
 use crate::scenario::{BatteryWhen, Disturbance, MoveWhen, Scenario, ScenarioError};
 use crate::skills;
 use crate::spec::{FileError, Role};
@@ -24,6 +24,8 @@ use std::sync::Arc;
 
 /// Seconds of simulated time per tick of the policy.
 pub const TICK: f64 = 0.1;
+/// Mixed into the episode seed before it seeds the disturbance generator.
+const SEED_SALT: u64 = 0x5DEE_CE66_D1CE_4E5B;
 /// Physics steps per tick.
 pub const SUBSTEPS: usize = 6;
 
@@ -373,7 +375,8 @@ impl SimWorld {
                 .iter()
                 .map(|e| ActiveDisturbance { disturbance: e.disturbance.clone(), fired: false })
                 .collect(),
-            rng: SplitMix64::new(seed),
+            // Salted so the simulator's draws differ from a symbolic world's with the same seed.
+            rng: SplitMix64::new(seed ^ SEED_SALT),
             emergency_until: None,
             bindings: Vec::new(),
             time: 0.0,

@@ -7,7 +7,6 @@
 //! (unseeded) hasher: a condition lookup is one short hash and no allocation, and nothing ever
 //! iterates a set into output, so runs stay deterministic.
 
-mod rng;
 mod scenario;
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
@@ -15,7 +14,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use policyc_ir::model::{AtomPattern, EntityId, GoalKind, GroundAtom, Model, PatternArg, SkillId};
 
-pub use rng::SplitMix64;
+pub use crate::rng::SplitMix64;
 pub use scenario::{AtomQuery, Disturbance, DisturbanceKind, Scenario, ScenarioError};
 
 use crate::skill::{ConditionFn, Skill, Status, World};

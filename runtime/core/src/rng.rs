@@ -1,4 +1,5 @@
-//! A tiny deterministic PRNG (SplitMix64) for seeded random skill failures.
+//! A tiny deterministic PRNG (SplitMix64) for seeded disturbances, shared by the symbolic
+//! world and the simulator.
 //!
 //! Written here instead of pulling in `rand`: the runtime needs one reproducible stream, and the
 //! stream must never change between versions, or recorded traces stop matching their seeds.
@@ -25,6 +26,11 @@ impl SplitMix64 {
     /// Uniform in `[0, 1)` with 53 bits of precision.
     pub fn next_f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in `0..n` (`n` of 0 is treated as 1).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n.max(1) as u64) as usize
     }
 }
 
