@@ -1,4 +1,4 @@
-//! Cheap interning for the planner's hot path: a fast non-cryptographic hasher and
+//! Cheap interning for the planner's hot path: a fast non-cryptographic hash map and
 //! allocation-free keys for ground atoms and actions (a head id and up to three inline
 //! arguments; longer argument lists spill to the heap).
 //!
@@ -7,51 +7,11 @@
 //! flooding is not a concern here: the input is the user's own task file.
 
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 
 use policyc_ir::model::EntityId;
 
-/// The multiply-rotate hash of rustc's `FxHasher`: fast on small integer keys.
-#[derive(Clone, Copy, Default)]
-pub(crate) struct FastHasher {
-    hash: u64,
-}
-
-const SEED: u64 = 0x51_7c_c1_b7_27_22_0a_95;
-
-impl FastHasher {
-    fn add(&mut self, word: u64) {
-        self.hash = (self.hash.rotate_left(5) ^ word).wrapping_mul(SEED);
-    }
-}
-
-impl Hasher for FastHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut word = [0u8; 8];
-            word[..chunk.len()].copy_from_slice(chunk);
-            self.add(u64::from_le_bytes(word));
-        }
-    }
-    fn write_u8(&mut self, n: u8) {
-        self.add(u64::from(n));
-    }
-    fn write_u32(&mut self, n: u32) {
-        self.add(u64::from(n));
-    }
-    fn write_u64(&mut self, n: u64) {
-        self.add(n);
-    }
-    fn write_usize(&mut self, n: usize) {
-        self.add(n as u64);
-    }
-    fn finish(&self) -> u64 {
-        self.hash
-    }
-}
-
-/// A `HashMap` with [`FastHasher`].
-pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
+/// A `HashMap` with foldhash's fast, fixed-seed hasher (deterministic across runs).
+pub(crate) type FastMap<K, V> = HashMap<K, V, foldhash::fast::FixedState>;
 
 /// Most atoms and actions have at most this many arguments.
 const INLINE: usize = 3;

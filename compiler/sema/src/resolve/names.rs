@@ -1,66 +1,14 @@
 //! Name tables of the resolver: a compact hash table for lookups plus the declaration order
 //! for deterministic suggestions.
 //!
-//! Lookups run once per identifier of the input, so they must be cheap: names hash with a
-//! small multiplicative hasher (the FxHash scheme rustc uses, with a finalizer) instead of
-//! SipHash. Resistance to crafted collisions does not matter for a compiler of local files,
+//! Lookups run once per identifier of the input, so they must be cheap: names hash with
+//! foldhash (fixed seed) instead of SipHash. Resistance to crafted collisions does not matter for a compiler of local files,
 //! and a colliding input would only be slower, never wrong.
 
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::BuildHasher;
 
-/// FxHash: rotate, xor a word, multiply; with a finalizer (see `finish`).
-#[derive(Clone, Copy, Default)]
-pub(super) struct FxHasher {
-    hash: u64,
-}
-
-const SEED: u64 = 0x51_7c_c1_b7_27_22_0a_95;
-
-impl FxHasher {
-    fn add_word(&mut self, word: u64) {
-        self.hash = (self.hash.rotate_left(5) ^ word).wrapping_mul(SEED);
-    }
-}
-
-impl Hasher for FxHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(8);
-        for chunk in &mut chunks {
-            let mut word = [0u8; 8];
-            word.copy_from_slice(chunk);
-            self.add_word(u64::from_le_bytes(word));
-        }
-        let rest = chunks.remainder();
-        if !rest.is_empty() {
-            // Byte by byte: a variable-length copy here compiled to a `memcpy` call per name.
-            let word = rest.iter().enumerate().fold(0u64, |word, (i, &b)| word | u64::from(b) << (8 * i));
-            self.add_word(word);
-        }
-    }
-
-    fn write_u8(&mut self, byte: u8) {
-        self.add_word(u64::from(byte));
-    }
-
-    fn write_usize(&mut self, value: usize) {
-        self.add_word(value as u64);
-    }
-
-    /// Fx alone leaves the low bits (which pick the hash table's bucket) poorly mixed for
-    /// names that differ only in a few characters (`crate1`, `crate2`, …), which made tables
-    /// of generated names collide heavily. A murmur3 finalizer spreads every bit.
-    fn finish(&self) -> u64 {
-        let mut hash = self.hash;
-        hash ^= hash >> 33;
-        hash = hash.wrapping_mul(0xff51_afd7_ed55_8ccd);
-        hash ^= hash >> 33;
-        hash = hash.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
-        hash ^ (hash >> 33)
-    }
-}
-
-pub(super) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+pub(super) type FastMap<K, V> = HashMap<K, V, foldhash::fast::FixedState>;
 
 /// The first declaration of every name of one kind (types, entities, ...).
 ///
@@ -92,9 +40,7 @@ impl<T> Default for NameTable<'_, T> {
 }
 
 fn hash_name(name: &str) -> u64 {
-    let mut hasher = FxHasher::default();
-    hasher.write(name.as_bytes());
-    hasher.finish()
+    foldhash::fast::FixedState::default().hash_one(name)
 }
 
 impl<'a, T> NameTable<'a, T> {
@@ -205,11 +151,7 @@ mod tests {
 
     #[test]
     fn hasher_distinguishes_long_and_short_names() {
-        let hash = |s: &str| {
-            let mut h = FxHasher::default();
-            std::hash::Hash::hash(s, &mut h);
-            h.finish()
-        };
+        let hash = hash_name;
         assert_ne!(hash("ObjectAt"), hash("ObjectAu"));
         assert_ne!(hash("entity_number_1"), hash("entity_number_2"));
     }
@@ -221,9 +163,7 @@ mod tests {
         for pattern in ["crate{}a", "Crate{}", "e{}"] {
             let mut buckets = std::collections::HashSet::new();
             for i in 0..100_000 {
-                let mut hasher = FxHasher::default();
-                std::hash::Hash::hash(pattern.replace("{}", &i.to_string()).as_str(), &mut hasher);
-                buckets.insert(hasher.finish() & 0x1_ffff);
+                buckets.insert(hash_name(&pattern.replace("{}", &i.to_string())) & 0x1_ffff);
             }
             assert!(buckets.len() > 60_000, "{pattern}: only {} buckets used", buckets.len());
         }

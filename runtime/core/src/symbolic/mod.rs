@@ -10,7 +10,6 @@
 mod scenario;
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
-use std::hash::{BuildHasherDefault, Hasher};
 
 use policyc_ir::model::{AtomPattern, EntityId, GoalKind, GroundAtom, Model, PatternArg, SkillId};
 
@@ -34,46 +33,8 @@ pub const DEFAULT_DURATIONS: &[(&str, u32)] = &[
 ];
 pub const DEFAULT_DURATION: u32 = 3;
 
-/// FxHash's multiply-rotate hasher, with a final mix: a few cycles for the short keys of facts.
-#[derive(Clone, Copy, Debug, Default)]
-struct FxHasher {
-    hash: u64,
-}
-
-impl FxHasher {
-    #[inline]
-    fn add(&mut self, word: u64) {
-        self.hash = (self.hash.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-}
-
-impl Hasher for FxHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut word = [0u8; 8];
-            word[..chunk.len()].copy_from_slice(chunk);
-            self.add(u64::from_le_bytes(word));
-        }
-    }
-    fn write_u32(&mut self, n: u32) {
-        self.add(u64::from(n));
-    }
-    fn write_u64(&mut self, n: u64) {
-        self.add(n);
-    }
-    fn write_usize(&mut self, n: usize) {
-        self.add(n as u64);
-    }
-    fn finish(&self) -> u64 {
-        // A multiply only carries low bits upwards, and the table indexes by the low bits: keys
-        // that differ only in their high half (`ObjectAt(cube_i, delivery)` packed into one word)
-        // would all collide. Fold the high bits down (MurmurHash3's finaliser step).
-        let folded = (self.hash ^ (self.hash >> 33)).wrapping_mul(0xff51_afd7_ed55_8ccd);
-        folded ^ (folded >> 33)
-    }
-}
-
-type FxBuild = BuildHasherDefault<FxHasher>;
+/// Fixed-seed foldhash: a few cycles for the short keys of facts, and the same on every run.
+type FastBuild = foldhash::fast::FixedState;
 
 /// The facts of one condition. Conditions of arity 0–2 (all of the stdlib's) pack their
 /// arguments into one `u64` key, so a lookup hashes one word and compares inline keys with no
@@ -81,8 +42,8 @@ type FxBuild = BuildHasherDefault<FxHasher>;
 #[derive(Clone, Debug)]
 struct FactSet {
     arity: usize,
-    packed: HashSet<u64, FxBuild>,
-    wide: HashSet<Vec<EntityId>, FxBuild>,
+    packed: HashSet<u64, FastBuild>,
+    wide: HashSet<Vec<EntityId>, FastBuild>,
 }
 
 impl FactSet {
