@@ -125,3 +125,65 @@ pub fn run_episode_observed(
     };
     Ok(EpisodeResult { summary, stats: world.stats(), world, wall_seconds: started.elapsed().as_secs_f64() })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use policyc_runtime::NoTrace;
+
+    /// Run the first task of `source` as a BT in the lab under `scenario`.
+    fn episode(source: &str, scenario: &Scenario) -> Result<EpisodeResult, EpisodeError> {
+        let analysis = policyc_sema::analyze("test.pol", source, &policyc_sema::Stdlib, Default::default());
+        assert!(!analysis.has_errors(), "{:?}", analysis.diagnostics);
+        let bt = analysis.bts[0].as_ref().expect("a BT");
+        let lab = Lab::default_lab().expect("lab");
+        let config = RunConfig { max_ticks: crate::ticks_for(300.0), ..RunConfig::default() };
+        run_episode(&Policy::Bt(bt), &analysis.model, lab, scenario, 0, &config, &mut NoTrace)
+    }
+
+    const FETCH: &str = "use moma\nentity cube: Object\nentity delivery: Location\n\
+                         task Fetch { goal ObjectAt(cube, delivery) }\n";
+
+    #[test]
+    fn an_episode_returns_the_summary_the_stats_and_the_world() {
+        let result = episode(FETCH, &Scenario::nominal()).expect("runs");
+        assert!(result.summary.is_success(), "{}", result.summary.reason);
+        assert_eq!(result.stats.sim_time, result.summary.time);
+        assert_eq!(result.stats.grasps, 1);
+        assert!(result.world.recorder().path.len() > 10, "the path for the plot");
+        assert!(result.wall_seconds > 0.0 && result.real_time_factor() > 1.0);
+    }
+
+    #[test]
+    fn an_entity_the_lab_lacks_is_a_binding_error_listing_what_it_offers() {
+        let source = FETCH.replace("entity delivery", "entity kitchen").replace("delivery)", "kitchen)");
+        let error = episode(&source, &Scenario::nominal()).expect_err("no kitchen");
+        assert!(matches!(error, EpisodeError::Binding(_)), "{error:?}");
+        let message = error.to_string();
+        assert!(message.contains("no object named `kitchen`") && message.contains("delivery"), "{message}");
+    }
+
+    #[test]
+    fn a_skill_the_simulator_lacks_is_listed_before_the_first_tick() {
+        let source = "use moma\nentity cube: Object\nentity delivery: Location\n\
+                      skill Teleport(o: Object, at: Location) { post ObjectAt(o, at) cost 0 }\n\
+                      task Fetch { goal ObjectAt(cube, delivery) }\n";
+        let error = episode(source, &Scenario::nominal()).expect_err("no Teleport");
+        assert_eq!(
+            error.to_string(),
+            "cannot run `Fetch`: the world has no implementation of skill `Teleport`"
+        );
+    }
+
+    #[test]
+    fn a_scenario_naming_a_missing_cube_is_an_error_with_its_line() {
+        let scenario = Scenario::from_toml(
+            "name = \"odd\"\n[[disturbance]]\nkind = \"move-cube\"\ncube = \"cube9\"\nto = \"delivery\"\nat = 3.0\n",
+            "odd.toml",
+        )
+        .expect("parses");
+        let error = episode(FETCH, &scenario).expect_err("no cube9");
+        assert!(matches!(error, EpisodeError::Scenario(_)), "{error:?}");
+        assert!(error.to_string().starts_with("odd.toml:2: the world `lab` has no cube `cube9`"), "{error}");
+    }
+}

@@ -12,6 +12,7 @@ use crate::io::{write_atomically, write_output, CliError};
 use crate::render::MessageFormat;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_runtime::{NoTrace, Policy, RunConfig};
+use policyc_sim::episode::run_episode;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -163,13 +164,17 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
             .map(|&(k, target, scenario_index)| {
                 let (scenario_name, scenario) = &scenarios[scenario_index];
                 let seed = args.seed.wrapping_add(k);
-                let mut world =
-                    policyc_sim::SimWorld::new(lab.clone(), scenario, seed).map_err(|e| e.to_string())?;
-                world.bind(model).map_err(|e| e.to_string())?;
-                let summary =
-                    policyc_runtime::run(&policy_of(target), model, &mut world, &config, &mut NoTrace)
-                        .map_err(|e| e.to_string())?;
-                let stats = world.stats();
+                let episode = run_episode(
+                    &policy_of(target),
+                    model,
+                    lab.clone(),
+                    scenario,
+                    seed,
+                    &config,
+                    &mut NoTrace,
+                )
+                .map_err(|e| e.to_string())?;
+                let (summary, stats) = (episode.summary, episode.stats);
                 progress.inc(1);
                 Ok(EpisodeRecord {
                     episode: k,

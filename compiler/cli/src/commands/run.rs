@@ -11,7 +11,8 @@ use crate::io::{read_source, write_atomically, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-use policyc_runtime::{JsonlTrace, NoTrace, Policy, RunConfig, RunSummary, Session, Step, TraceSink, World};
+use policyc_runtime::{JsonlTrace, NoTrace, Policy, RunConfig, RunSummary};
+use policyc_sim::episode::{run_episode_observed, EpisodeError};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -85,7 +86,6 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
         }
     };
 
-    let started = std::time::Instant::now();
     if args.world == "symbolic" {
         if args.plot.is_some() {
             return Err(CliError(
@@ -108,55 +108,94 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
         };
         let mut world = policyc_runtime::SymbolicWorld::new(model, &scenario, args.seed);
         let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS));
-        let summary =
-            match drive(&policy, model, &mut world, &config, args.trace.as_deref(), |_| String::new())? {
-                Ok(summary) => summary,
-                Err(code) => return Ok(code),
-            };
-        print_summary(&summary, None, started.elapsed().as_secs_f64());
+        let mut jsonl = Vec::new();
+        let result = match args.trace {
+            Some(_) => {
+                policyc_runtime::run(&policy, model, &mut world, &config, &mut JsonlTrace::new(&mut jsonl))
+            }
+            None => policyc_runtime::run(&policy, model, &mut world, &config, &mut NoTrace),
+        };
+        let summary = match result {
+            Ok(summary) => summary,
+            Err(missing) => {
+                eprintln!("error: cannot run `{}`: {missing}", policy.task_name());
+                return Ok(ExitCode::from(1));
+            }
+        };
+        if let Some(path) = &args.trace {
+            write_atomically(path, &jsonl)?;
+        }
+        print_summary(&summary, None, 0.0);
         return Ok(exit_for(&summary));
     }
 
     let lab = load_lab(&args.world)?;
     let scenario = load_scenario(&args.scenario)?;
-    let mut world = policyc_sim::SimWorld::new(lab, &scenario, args.seed)
-        .map_err(|err| CliError(format!("scenario `{}`: {err}", args.scenario)))?;
-    if let Err(err) = world.bind(model) {
-        eprintln!("error: {err}");
-        return Ok(ExitCode::from(1));
-    }
     let max_ticks = args.max_ticks.unwrap_or_else(|| {
         (args.max_time.unwrap_or(DEFAULT_MAX_TIME) / policyc_sim::TICK).ceil().max(1.0) as u64
     });
     let config = run_config(max_ticks);
-    let summary = match drive(
-        &policy,
-        model,
-        &mut world,
-        &config,
-        args.trace.as_deref(),
-        |w: &policyc_sim::SimWorld| {
-            let live = w.live_status();
-            format!(
+    let progress = progress_bar();
+    let mut live_line = |world: &policyc_sim::SimWorld, tick: u64| {
+        if let Some(bar) = progress.as_ref().filter(|_| tick % 10 == 0) {
+            let live = world.live_status();
+            bar.set_message(format!(
                 "t={:>6.1} s  battery {:>3.0}%  {}",
                 live.sim_time,
                 live.battery * 100.0,
                 live.active_skill.unwrap_or("-")
-            )
-        },
-    )? {
-        Ok(summary) => summary,
-        Err(code) => return Ok(code),
+            ));
+            bar.tick();
+        }
     };
-    let wall = started.elapsed().as_secs_f64();
-    print_summary(&summary, Some(&world.stats()), wall);
+    let mut jsonl = Vec::new();
+    let episode = match args.trace {
+        Some(_) => run_episode_observed(
+            &policy,
+            model,
+            lab,
+            &scenario,
+            args.seed,
+            &config,
+            &mut JsonlTrace::new(&mut jsonl),
+            &mut live_line,
+        ),
+        None => run_episode_observed(
+            &policy,
+            model,
+            lab,
+            &scenario,
+            args.seed,
+            &config,
+            &mut NoTrace,
+            &mut live_line,
+        ),
+    };
+    if let Some(bar) = &progress {
+        bar.finish_and_clear();
+    }
+    let episode = match episode {
+        Ok(episode) => episode,
+        Err(EpisodeError::Scenario(err)) => {
+            return Err(CliError(format!("scenario `{}`: {err}", args.scenario)))
+        }
+        Err(err) => {
+            eprintln!("error: {err}");
+            return Ok(ExitCode::from(1));
+        }
+    };
+    if let Some(path) = &args.trace {
+        write_atomically(path, &jsonl)?;
+    }
+    let (summary, world) = (&episode.summary, &episode.world);
+    print_summary(summary, Some(&episode.stats), episode.wall_seconds);
     if let Some(path) = &args.plot {
         let title = format!("{} — {} on {} ({})", bt.task, policy.target_name(), args.world, args.scenario);
-        let svg = policyc_sim::plot::render_svg(&world, &title)
+        let svg = policyc_sim::plot::render_svg(world, &title)
             .map_err(|err| CliError(format!("cannot draw the plot: {err}")))?;
         write_atomically(path, svg.as_bytes())?;
     }
-    Ok(exit_for(&summary))
+    Ok(exit_for(summary))
 }
 
 fn run_config(max_ticks: u64) -> RunConfig {
@@ -201,57 +240,6 @@ pub fn load_scenario(scenario: &str) -> Result<policyc_sim::Scenario, CliError> 
     let text = read_source(path)?;
     policyc_sim::Scenario::from_toml(&text, &path.display().to_string())
         .map_err(|err| CliError(err.to_string()))
-}
-
-/// Run to the end, with an optional JSONL trace (written to a temporary file and renamed at
-/// the end) and a live progress line on a terminal. `Err(code)` when the run cannot start.
-fn drive<W: World>(
-    policy: &Policy<'_>,
-    model: &policyc_ir::model::Model,
-    world: &mut W,
-    config: &RunConfig,
-    trace_path: Option<&Path>,
-    live_line: impl Fn(&W) -> String,
-) -> Result<Result<RunSummary, ExitCode>, CliError> {
-    let mut session = match Session::new(policy, model, world, config) {
-        Ok(session) => session,
-        Err(missing) => {
-            eprintln!("error: cannot run `{}`: {missing}", policy.task_name());
-            return Ok(Err(ExitCode::from(1)));
-        }
-    };
-    let progress = progress_bar();
-    let mut jsonl = Vec::new();
-    let summary = {
-        let mut file_trace;
-        let mut no_trace = NoTrace;
-        let trace: &mut dyn TraceSink = if trace_path.is_some() {
-            file_trace = JsonlTrace::new(&mut jsonl);
-            &mut file_trace
-        } else {
-            &mut no_trace
-        };
-        loop {
-            match session.step(world, trace) {
-                Step::Ended(summary) => break summary,
-                Step::Continue(_) => {
-                    if let Some(bar) = &progress {
-                        if session.ticks() % 10 == 0 {
-                            bar.set_message(live_line(world));
-                            bar.tick();
-                        }
-                    }
-                }
-            }
-        }
-    };
-    if let Some(bar) = progress {
-        bar.finish_and_clear();
-    }
-    if let Some(path) = trace_path {
-        write_atomically(path, &jsonl)?;
-    }
-    Ok(Ok(summary))
 }
 
 /// A live status line on stderr, only when it is a terminal.
