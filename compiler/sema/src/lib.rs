@@ -127,6 +127,8 @@ fn unused_skills(model: &Model, file: FileId, bts: &[Option<Bt>]) -> Vec<Diagnos
 
 /// The task a command (`compile`, `run`, `metrics`, …) works on: the one named `requested`, or
 /// the file's only task. A diagnostic when there is none, or several and none was named.
+// The error is a whole diagnostic, built at most once per command: its size does not matter.
+#[allow(clippy::result_large_err)]
 pub fn select_task(analysis: &Analysis, requested: Option<&str>) -> Result<usize, Diagnostic> {
     let file_start = policyc_syntax::Span::new(analysis.file, 0, 0);
     let tasks = &analysis.model.tasks;

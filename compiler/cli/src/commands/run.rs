@@ -137,7 +137,7 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
     let config = run_config(max_ticks);
     let progress = progress_bar();
     let mut live_line = |world: &policyc_sim::SimWorld, tick: u64| {
-        if let Some(bar) = progress.as_ref().filter(|_| tick % 10 == 0) {
+        if let Some(bar) = progress.as_ref().filter(|_| tick.is_multiple_of(10)) {
             let live = world.live_status();
             bar.set_message(format!(
                 "t={:>6.1} s  battery {:>3.0}%  {}",
