@@ -8,7 +8,9 @@
 //! Guards live in one hash-consed arena ([`Guards`]) because the guard of a step in goal k of a
 //! task repeats "goals 1..k-1 hold": sharing that prefix keeps a 10k-goal FSM linear in size.
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::BTreeSet;
+
+use crate::HashMap;
 
 use petgraph::graph::{DiGraph, NodeIndex};
 use policyc_syntax::Span;
@@ -75,7 +77,11 @@ pub enum Formula {
 #[derive(Clone, Debug)]
 pub struct Guards {
     nodes: Vec<Formula>,
-    interned: HashMap<Formula, GuardId>,
+    /// The first formula of each hash. Keyed by hash, not by formula, so each formula is
+    /// stored once (in `nodes`) instead of cloned into the table as well.
+    interned: HashMap<u64, GuardId>,
+    /// Further formulas whose hash equals an earlier one's (rare).
+    collisions: HashMap<u64, Vec<GuardId>>,
 }
 
 impl Default for Guards {
@@ -89,19 +95,34 @@ impl Guards {
     pub const FALSE: GuardId = GuardId(1);
 
     pub fn new() -> Guards {
-        let mut guards = Guards { nodes: Vec::new(), interned: HashMap::new() };
+        let mut guards =
+            Guards { nodes: Vec::new(), interned: HashMap::default(), collisions: HashMap::default() };
         guards.intern(Formula::Const(true));
         guards.intern(Formula::Const(false));
         guards
     }
 
     fn intern(&mut self, formula: Formula) -> GuardId {
-        if let Some(&id) = self.interned.get(&formula) {
-            return id;
-        }
+        use std::hash::BuildHasher;
+        let hash = foldhash::fast::FixedState::default().hash_one(&formula);
         let id = GuardId(self.nodes.len() as u32);
-        self.nodes.push(formula.clone());
-        self.interned.insert(formula, id);
+        match self.interned.get(&hash) {
+            None => {
+                self.interned.insert(hash, id);
+            }
+            Some(&first) => {
+                if self.nodes[first.index()] == formula {
+                    return first;
+                }
+                let same_hash = self.collisions.entry(hash).or_default();
+                if let Some(&existing) = same_hash.iter().find(|&&other| self.nodes[other.index()] == formula)
+                {
+                    return existing;
+                }
+                same_hash.push(id);
+            }
+        }
+        self.nodes.push(formula);
         id
     }
 
@@ -164,22 +185,22 @@ impl Guards {
             return a;
         }
         const FLATTEN_LIMIT: usize = 8;
-        let mut operands: Vec<GuardId> = Vec::new();
-        for side in [a, b] {
-            match self.formula(side) {
-                Formula::And(children) if is_and && children.len() <= FLATTEN_LIMIT => {
-                    operands.extend(children)
-                }
-                Formula::Or(children) if !is_and && children.len() <= FLATTEN_LIMIT => {
-                    operands.extend(children)
-                }
-                _ => operands.push(side),
+        // Operands in order, duplicates dropped, gathered straight into one vector (this runs
+        // for every Sequence/Fallback child: an extra scratch vector here is a hot allocation).
+        fn flatten<'a>(guards: &'a Guards, side: &'a GuardId, is_and: bool) -> &'a [GuardId] {
+            match guards.formula(*side) {
+                Formula::And(children) if is_and && children.len() <= FLATTEN_LIMIT => children,
+                Formula::Or(children) if !is_and && children.len() <= FLATTEN_LIMIT => children,
+                _ => std::slice::from_ref(side),
             }
         }
-        let mut unique: Vec<GuardId> = Vec::with_capacity(operands.len());
-        for operand in operands {
-            if !unique.contains(&operand) {
-                unique.push(operand);
+        let sides = [flatten(self, &a, is_and), flatten(self, &b, is_and)];
+        let mut unique: Vec<GuardId> = Vec::with_capacity(sides[0].len() + sides[1].len());
+        for flattened in sides {
+            for &operand in flattened {
+                if !unique.contains(&operand) {
+                    unique.push(operand);
+                }
             }
         }
         // A literal next to its negation decides the whole formula.
@@ -220,7 +241,7 @@ impl Guards {
     /// The value of one guard, visiting only the formulas it uses (iterative: shared chains can
     /// be thousands deep).
     pub fn holds(&self, id: GuardId, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> bool {
-        let mut memo: HashMap<GuardId, bool> = HashMap::new();
+        let mut memo: HashMap<GuardId, bool> = HashMap::default();
         let mut stack: Vec<(GuardId, bool)> = vec![(id, false)];
         while let Some((current, children_done)) = stack.pop() {
             if memo.contains_key(&current) {
@@ -509,7 +530,14 @@ pub struct EdgeLabels {
 impl EdgeLabels {
     /// `failure,success`: the label of the edge in labeled GED and emitters.
     pub fn joined(&self) -> String {
-        self.labels.iter().copied().collect::<Vec<_>>().join(",")
+        let mut joined = String::new();
+        for (i, label) in self.labels.iter().enumerate() {
+            if i > 0 {
+                joined.push(',');
+            }
+            joined.push_str(label);
+        }
+        joined
     }
 }
 
@@ -598,7 +626,7 @@ impl Fsm {
         let mut graph: DiGraph<StateId, EdgeLabels> =
             DiGraph::with_capacity(self.states.len(), self.transitions.len());
         let vertices: Vec<NodeIndex> = self.state_ids().map(|id| graph.add_node(id)).collect();
-        let mut edge_of_pair: HashMap<(StateId, StateId), petgraph::graph::EdgeIndex> = HashMap::new();
+        let mut edge_of_pair: HashMap<(StateId, StateId), petgraph::graph::EdgeIndex> = HashMap::default();
         for transition in &self.transitions {
             let key = (transition.source, transition.target);
             let edge = *edge_of_pair.entry(key).or_insert_with(|| {
@@ -618,7 +646,12 @@ impl Fsm {
     pub fn state_label(&self, model: &Model, id: StateId) -> String {
         let state = self.state(id);
         match state.kind.action() {
-            Some(action) => format!("{} {}", state.kind.kind_name(), model.action_name(action)),
+            Some(action) => {
+                let mut label = state.kind.kind_name().to_string();
+                label.push(' ');
+                label.push_str(&model.action_name(action));
+                label
+            }
             None => state.kind.kind_name().to_string(),
         }
     }

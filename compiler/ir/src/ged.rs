@@ -22,7 +22,7 @@
 //! and local search. Branch-and-bound runs only while the bounds differ, within a budget of
 //! node expansions; when the budget runs out both bounds are returned with `exact: false`.
 
-use std::collections::HashMap;
+use crate::HashMap;
 
 use serde::Serialize;
 
@@ -89,11 +89,28 @@ impl Graph {
         for id in fsm.state_ids() {
             graph.add_node(fsm.state_label(model, id), fsm.state(id).name.clone());
         }
-        let petgraph = fsm.graph();
-        for edge in petgraph.edge_indices() {
-            if let Some((source, target)) = petgraph.edge_endpoints(edge) {
-                graph.add_edge(source.index(), target.index(), petgraph[edge].joined());
+        // The edges of `Fsm::graph` (one per distinct pair, in first-transition order, labelled
+        // with its distinct label kinds in sorted order, comma-joined), built directly: the
+        // petgraph and its per-edge `BTreeSet` cost more than the rest of this function.
+        let mut position_of: HashMap<(usize, usize), usize> =
+            HashMap::with_capacity_and_hasher(fsm.transitions.len(), Default::default());
+        let mut pairs: Vec<((usize, usize), Vec<&'static str>)> = Vec::new();
+        for transition in &fsm.transitions {
+            let key = (transition.source.index(), transition.target.index());
+            let position = *position_of.entry(key).or_insert_with(|| {
+                pairs.push((key, Vec::new()));
+                pairs.len() - 1
+            });
+            let labels = &mut pairs[position].1;
+            let kind = transition.trigger.label_kind();
+            if !labels.contains(&kind) {
+                labels.push(kind);
             }
+        }
+        graph.edges.reserve(pairs.len());
+        for ((source, target), mut labels) in pairs {
+            labels.sort_unstable();
+            graph.add_edge(source, target, labels.join(","));
         }
         graph
     }
@@ -205,40 +222,49 @@ impl Interner {
     }
 }
 
+/// One ordered pair's edge labels while a [`Prepared`] graph is built.
+struct PendingBundle {
+    pair: (u32, u32),
+    cost: Vec<u32>,
+    hint: Vec<u32>,
+}
+
 impl Prepared {
     fn new(graph: &Graph, labeled: bool, nodes: &mut Interner, edges: &mut Interner) -> Prepared {
         let n = graph.nodes.len();
         let hint_labels: Vec<u32> = graph.nodes.iter().map(|node| nodes.id(&node.label)).collect();
         let cost_labels = if labeled { hint_labels.clone() } else { vec![0; n] };
-        let mut grouped: HashMap<(u32, u32), (Vec<u32>, Vec<u32>)> = HashMap::new();
-        let mut order: Vec<(u32, u32)> = Vec::new();
+        // Bundles in first-edge order: each pair's position in `order`, then its labels.
+        let mut position_of: HashMap<(u32, u32), usize> =
+            HashMap::with_capacity_and_hasher(graph.edges.len(), Default::default());
+        let mut order: Vec<PendingBundle> = Vec::new();
         for edge in &graph.edges {
             if edge.source >= n || edge.target >= n {
                 continue;
             }
             let key = (edge.source as u32, edge.target as u32);
             let hint = edges.id(&edge.label);
-            let entry = grouped.entry(key).or_insert_with(|| {
-                order.push(key);
-                (Vec::new(), Vec::new())
+            let position = *position_of.entry(key).or_insert_with(|| {
+                order.push(PendingBundle { pair: key, cost: Vec::new(), hint: Vec::new() });
+                order.len() - 1
             });
-            entry.0.push(if labeled { hint } else { 0 });
-            entry.1.push(hint);
+            let entry = &mut order[position];
+            entry.cost.push(if labeled { hint } else { 0 });
+            entry.hint.push(hint);
         }
         let mut prepared = Prepared {
             n,
             cost_labels,
             hint_labels,
-            pairs: HashMap::new(),
-            bundles: Vec::new(),
-            hint_bundles: Vec::new(),
+            pairs: HashMap::with_capacity_and_hasher(order.len(), Default::default()),
+            bundles: Vec::with_capacity(order.len()),
+            hint_bundles: Vec::with_capacity(order.len()),
             out: vec![Vec::new(); n],
             inn: vec![Vec::new(); n],
             loops: vec![None; n],
             edge_count: 0,
         };
-        for key in order {
-            let Some((mut cost, mut hint)) = grouped.remove(&key) else { continue };
+        for PendingBundle { pair: key, mut cost, mut hint } in order {
             cost.sort_unstable();
             hint.sort_unstable();
             prepared.edge_count += cost.len() as u64;
@@ -364,8 +390,8 @@ fn mapping_cost_prepared(g1: &Prepared, g2: &Prepared, mapping: &[Option<u32>]) 
 
 /// The cost of `mapping` between two graphs (for tests and callers that hold a mapping).
 pub fn mapping_cost(g1: &Graph, g2: &Graph, mapping: &[Option<usize>], labeled: bool) -> u64 {
-    let mut nodes = Interner { ids: HashMap::new() };
-    let mut edges = Interner { ids: HashMap::new() };
+    let mut nodes = Interner { ids: HashMap::default() };
+    let mut edges = Interner { ids: HashMap::default() };
     let p1 = Prepared::new(g1, labeled, &mut nodes, &mut edges);
     let p2 = Prepared::new(g2, labeled, &mut nodes, &mut edges);
     let mapping: Vec<Option<u32>> = mapping.iter().map(|m| m.map(|v| v as u32)).collect();
@@ -405,7 +431,7 @@ pub fn edit_script(g1: &Graph, g2: &Graph, mapping: &[Option<usize>], labeled: b
     // Bundles in first-edge order, per graph.
     let bundles = |graph: &Graph| {
         let mut order: Vec<(usize, usize)> = Vec::new();
-        let mut labels: HashMap<(usize, usize), Vec<String>> = HashMap::new();
+        let mut labels: HashMap<(usize, usize), Vec<String>> = HashMap::default();
         for edge in &graph.edges {
             let key = (edge.source, edge.target);
             labels
@@ -790,30 +816,31 @@ fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) -> Assignme
 fn structural_mapping(g1: &Prepared, g2: &Prepared, rounds: usize) -> Vec<Option<u32>> {
     let mut colours1: Vec<Vec<u32>> = vec![g1.hint_labels.clone()];
     let mut colours2: Vec<Vec<u32>> = vec![g2.hint_labels.clone()];
-    let mut table: HashMap<Vec<u32>, u32> = HashMap::new();
+    let mut table: HashMap<Vec<u32>, u32> = HashMap::default();
     for _ in 0..rounds {
         let refine = |g: &Prepared, previous: &[u32], table: &mut HashMap<Vec<u32>, u32>| -> Vec<u32> {
             (0..g.n)
                 .map(|u| {
                     let mut signature = vec![previous[u]];
-                    let mut out: Vec<(u32, Vec<u32>)> = g.out[u]
+                    // Borrowed label slices sort exactly like the owned vectors would.
+                    let mut out: Vec<(u32, &[u32])> = g.out[u]
                         .iter()
-                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone()))
+                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].as_slice()))
                         .collect();
-                    let mut inn: Vec<(u32, Vec<u32>)> = g.inn[u]
+                    let mut inn: Vec<(u32, &[u32])> = g.inn[u]
                         .iter()
-                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].clone()))
+                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].as_slice()))
                         .collect();
-                    out.sort();
-                    inn.sort();
-                    let loop_labels = g.loops[u].map(|b| g.hint_bundles[b].clone()).unwrap_or_default();
+                    out.sort_unstable();
+                    inn.sort_unstable();
+                    let loop_labels: &[u32] = g.loops[u].map_or(&[], |b| g.hint_bundles[b].as_slice());
                     signature.push(u32::MAX);
-                    signature.extend(loop_labels);
+                    signature.extend_from_slice(loop_labels);
                     for (marker, list) in [(u32::MAX - 1, out), (u32::MAX - 2, inn)] {
                         signature.push(marker);
                         for (colour, labels) in list {
                             signature.push(colour);
-                            signature.extend(labels);
+                            signature.extend_from_slice(labels);
                             signature.push(u32::MAX - 3);
                         }
                     }
@@ -831,13 +858,13 @@ fn structural_mapping(g1: &Prepared, g2: &Prepared, rounds: usize) -> Vec<Option
     let mut assigned1 = vec![false; g1.n];
     let mut assigned2 = vec![false; g2.n];
     for level in (0..colours1.len()).rev() {
-        let mut by_colour: HashMap<u32, Vec<usize>> = HashMap::new();
+        let mut by_colour: HashMap<u32, Vec<usize>> = HashMap::default();
         for v in 0..g2.n {
             if !assigned2[v] {
                 by_colour.entry(colours2[level][v]).or_default().push(v);
             }
         }
-        let mut cursor: HashMap<u32, usize> = HashMap::new();
+        let mut cursor: HashMap<u32, usize> = HashMap::default();
         for u in 0..g1.n {
             if assigned1[u] {
                 continue;
@@ -1165,8 +1192,8 @@ impl Search<'_> {
 
 /// The graph edit distance between `g1` and `g2`, proved where possible within the budget.
 pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
-    let mut nodes = Interner { ids: HashMap::new() };
-    let mut edges = Interner { ids: HashMap::new() };
+    let mut nodes = Interner { ids: HashMap::default() };
+    let mut edges = Interner { ids: HashMap::default() };
     let p1 = Prepared::new(g1, options.labeled, &mut nodes, &mut edges);
     let p2 = Prepared::new(g2, options.labeled, &mut nodes, &mut edges);
 
@@ -1228,8 +1255,8 @@ pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
 /// The exact GED by enumerating every node mapping (each g1 node to an unused g2 node or
 /// deleted). Exponential: a reference for tests on graphs of a few nodes, nothing else.
 pub fn brute_force_ged(g1: &Graph, g2: &Graph, labeled: bool) -> u64 {
-    let mut nodes = Interner { ids: HashMap::new() };
-    let mut edges = Interner { ids: HashMap::new() };
+    let mut nodes = Interner { ids: HashMap::default() };
+    let mut edges = Interner { ids: HashMap::default() };
     let p1 = Prepared::new(g1, labeled, &mut nodes, &mut edges);
     let p2 = Prepared::new(g2, labeled, &mut nodes, &mut edges);
     let mut mapping: Vec<Option<u32>> = vec![None; p1.n];

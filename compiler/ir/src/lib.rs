@@ -11,3 +11,10 @@ pub mod lower;
 pub mod metrics;
 pub mod model;
 pub mod verify;
+
+/// The crate's hash map: fixed-seed foldhash instead of SipHash. Lowering hashes millions of
+/// small keys (formulas, atoms, id pairs) and needs no DoS resistance; a fixed seed also keeps
+/// any iteration order the same from run to run.
+pub(crate) type HashMap<K, V> = std::collections::HashMap<K, V, foldhash::fast::FixedState>;
+/// The set counterpart of [`HashMap`].
+pub(crate) type HashSet<T> = std::collections::HashSet<T, foldhash::fast::FixedState>;

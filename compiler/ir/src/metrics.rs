@@ -10,11 +10,14 @@
 use serde::Serialize;
 
 use crate::bt::Bt;
-use crate::fsm::Fsm;
+use crate::fsm::{Fsm, StateId};
 use crate::ged::{edit_script, ged, GedBounds, GedOptions, Graph};
 use crate::hfsm::Hfsm;
-use crate::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
+use crate::lower::{
+    lower_fsm, lower_fsm_with_plan, lower_hfsm, lower_seq_fsm, lower_seq_fsm_with_plan, nominal_plan,
+};
 use crate::model::Model;
+use crate::HashSet;
 
 /// A compilation target, as `--target` names it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -87,8 +90,14 @@ pub fn bt_metrics(bt: &Bt) -> Metrics {
 
 /// Counted on [`Fsm::graph`]: one edge per distinct (source, target) pair.
 pub fn fsm_metrics(fsm: &Fsm) -> Metrics {
-    let graph = fsm.graph();
-    Metrics::of_state_graph(graph.node_count() as u64, graph.edge_count() as u64)
+    // The counts of `Fsm::graph` without building it (its per-edge label sets are the cost):
+    // one vertex per state, one edge per distinct (source, target) pair.
+    let mut pairs: HashSet<(StateId, StateId)> =
+        HashSet::with_capacity_and_hasher(fsm.transitions.len(), Default::default());
+    for transition in &fsm.transitions {
+        pairs.insert((transition.source, transition.target));
+    }
+    Metrics::of_state_graph(fsm.states.len() as u64, pairs.len() as u64)
 }
 
 /// Counted on the flattened multigraph.
@@ -106,9 +115,11 @@ pub struct CompiledTargets {
 
 impl CompiledTargets {
     pub fn new(bt: &Bt, model: &Model) -> CompiledTargets {
+        // Both FSMs start from the same nominal plan: simulate once.
+        let plan = nominal_plan(bt, model);
         CompiledTargets {
-            fsm: lower_fsm(bt, model),
-            seq_fsm: lower_seq_fsm(bt, model),
+            fsm: lower_fsm_with_plan(bt, model, plan.clone()),
+            seq_fsm: lower_seq_fsm_with_plan(bt, model, plan),
             hfsm: lower_hfsm(bt, model),
         }
     }

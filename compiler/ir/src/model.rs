@@ -201,8 +201,18 @@ impl Model {
         if args.is_empty() {
             return head.to_string();
         }
-        let args: Vec<&str> = args.iter().map(|&e| self.entity(e).name.as_str()).collect();
-        format!("{head}({})", args.join(", "))
+        // Written into one buffer: names are built for every state and container of a lowering.
+        let mut name = String::with_capacity(head.len() + 2 + args.len() * 12);
+        name.push_str(head);
+        name.push('(');
+        for (i, &entity) in args.iter().enumerate() {
+            if i > 0 {
+                name.push_str(", ");
+            }
+            name.push_str(&self.entity(entity).name);
+        }
+        name.push(')');
+        name
     }
 
     /// Instantiate a skill's pattern with ground arguments. `None` for a `_` argument.

@@ -6,7 +6,7 @@
 //! connected states first): a step or connected state's action, SUCCESS, or nothing (the BT
 //! would fail). Valuations are enumerated exhaustively up to 2^20, sampled with a seed above.
 
-use std::collections::HashMap;
+use crate::HashMap;
 
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{Fsm, SelectorChoice, StateKind};

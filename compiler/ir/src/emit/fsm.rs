@@ -26,7 +26,7 @@
 //! the readable name is kept in a comment.
 
 use super::{dot_escape, xml_escape};
-use std::collections::HashMap;
+use crate::HashMap;
 use std::fmt::Write;
 
 use serde_json::{json, Value};
@@ -240,7 +240,7 @@ struct XmlIds {
 
 impl XmlIds {
     fn new() -> XmlIds {
-        XmlIds { used: HashMap::new() }
+        XmlIds { used: HashMap::default() }
     }
 
     fn make(&mut self, name: &str) -> String {

@@ -5,7 +5,7 @@
 //! states come from the subtrees of `always` goals, alternatives from second and later
 //! achievers of a Fallback.
 
-use std::collections::{HashMap, HashSet};
+use crate::{HashMap, HashSet};
 
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{
@@ -54,9 +54,17 @@ impl<'a> StateTable<'a> {
                 _ => "SUCCESS".to_string(),
             },
         };
-        let count = self.name_counts.entry(base.clone()).or_insert(0);
-        *count += 1;
-        let name = if *count == 1 { base } else { format!("{base}#{count}") };
+        // Look up before inserting so the common first use of a name is not cloned twice.
+        let name = match self.name_counts.get_mut(&base) {
+            Some(count) => {
+                *count += 1;
+                format!("{base}#{count}")
+            }
+            None => {
+                self.name_counts.insert(base.clone(), 1);
+                base
+            }
+        };
         let span = self.bt.nodes.get(bt_node.index()).map(|n| n.span).unwrap_or_default();
         self.states.push(State { name, kind, bt_node, span });
         StateId(self.states.len() as u32 - 1)
@@ -65,7 +73,7 @@ impl<'a> StateTable<'a> {
 
 /// Alternatives of each Fallback's primary achiever: primary Action node → later Action nodes.
 fn alternatives_by_primary(bt: &Bt) -> HashMap<NodeId, Vec<NodeId>> {
-    let mut out: HashMap<NodeId, Vec<NodeId>> = HashMap::new();
+    let mut out: HashMap<NodeId, Vec<NodeId>> = HashMap::default();
     for node in &bt.nodes {
         if node.kind != NodeKind::Fallback {
             continue;
@@ -116,7 +124,7 @@ pub fn lower_fsm(bt: &Bt, model: &Model) -> Fsm {
 pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
     let reach = ReachFormulas::of_bt(bt);
     let alternatives = alternatives_by_primary(bt);
-    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::new() };
+    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::default() };
     if bt.is_empty() {
         let guards = Guards::new();
         let selector = table.add(StateKind::Selector, NodeId(0));
@@ -133,7 +141,7 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
 
     // States, in output order: each step followed by its alternatives, then connected states.
     let mut steps: Vec<StateId> = Vec::new();
-    let mut alternative_chain: HashMap<StateId, Vec<StateId>> = HashMap::new();
+    let mut alternative_chain: HashMap<StateId, Vec<StateId>> = HashMap::default();
     let mut add_with_alternatives = |table: &mut StateTable, kind: StateKind, node: NodeId| -> StateId {
         let id = table.add(kind, node);
         let mut chain = Vec::new();
@@ -297,8 +305,13 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
 /// step's `Success` leading to the next. Running stays in the state; any other outcome ends
 /// the run (there is no transition for it).
 pub fn lower_seq_fsm(bt: &Bt, model: &Model) -> Fsm {
-    let plan = nominal_plan(bt, model);
-    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::new() };
+    lower_seq_fsm_with_plan(bt, model, nominal_plan(bt, model))
+}
+
+/// [`lower_seq_fsm`] with a nominal plan computed elsewhere (the metrics lower both FSMs from
+/// one simulation).
+pub(crate) fn lower_seq_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
+    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::default() };
     let mut steps = Vec::new();
     for (index, &node) in plan.steps.iter().enumerate() {
         let Some(action) = action_of(bt, node) else { continue };

@@ -1,7 +1,7 @@
 //! BT → HFSM (SPEC §3.4): one container per BT node, wired as the BT semantics say, and the
 //! flattened multigraph the paper counts.
 
-use std::collections::HashMap;
+use crate::HashMap;
 
 use petgraph::graph::{DiGraph, NodeIndex};
 
@@ -30,7 +30,8 @@ fn wire_target(kind: &ContainerKind, position: usize, len: usize, outcome: Outco
 /// Lower a BT to the HFSM.
 pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
     let mut containers: Vec<Container> = Vec::with_capacity(bt.len());
-    let mut name_counts: HashMap<String, usize> = HashMap::new();
+    let mut name_counts: HashMap<String, usize> =
+        HashMap::with_capacity_and_hasher(bt.len(), Default::default());
     for (index, node) in bt.nodes.iter().enumerate() {
         let kind = match &node.kind {
             NodeKind::Sequence => ContainerKind::Sequence,
@@ -43,10 +44,22 @@ pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
             ContainerKind::Condition(atom) => model.atom_name(atom),
             ContainerKind::Action(action) => model.action_name(action),
         };
-        let count = name_counts.entry(name.clone()).or_insert(0);
-        *count += 1;
-        let name = if kind.is_leaf() && *count > 1 { format!("{name}#{index}") } else { name };
-        let mut wiring = Vec::new();
+        // Only leaves are counted: a control's name carries its unique index, and a leaf's never
+        // contains `#` (names are identifiers), so the two never collide. Look up before
+        // inserting so a name seen for the first time is cloned once, not twice.
+        let repeated = kind.is_leaf()
+            && match name_counts.get_mut(&name) {
+                Some(count) => {
+                    *count += 1;
+                    true
+                }
+                None => {
+                    name_counts.insert(name.clone(), 1);
+                    false
+                }
+            };
+        let name = if repeated { format!("{name}#{index}") } else { name };
+        let mut wiring = Vec::with_capacity(if kind.is_leaf() { 0 } else { 3 * node.children.len() });
         if !kind.is_leaf() {
             for (position, child) in node.children.iter().enumerate() {
                 let child_kind = &bt.node(*child).kind;
@@ -76,7 +89,9 @@ pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
 
 /// The paper's graph view (SPEC §3.4 graph convention).
 fn flatten(containers: &[Container]) -> FlatHfsm {
-    let mut graph: DiGraph<FlatVertex, FlatEdge> = DiGraph::new();
+    // At most one entry edge and three outcome edges per container.
+    let mut graph: DiGraph<FlatVertex, FlatEdge> =
+        DiGraph::with_capacity(containers.len() + Outcome::ALL.len(), 4 * containers.len());
     let vertices: Vec<NodeIndex> =
         (0..containers.len()).map(|i| graph.add_node(FlatVertex::Container(ContainerId(i as u32)))).collect();
     let root_outcomes: Vec<NodeIndex> =

@@ -9,6 +9,7 @@ mod hfsm;
 pub mod reach;
 pub mod simulate;
 
+pub(crate) use fsm::lower_seq_fsm_with_plan;
 pub use fsm::{lower_fsm, lower_fsm_with_plan, lower_seq_fsm};
 pub use hfsm::lower_hfsm;
 pub use simulate::{nominal_plan, tick_memoryless, AtomTable, TickResult};

@@ -5,7 +5,9 @@
 //! [`IncrementalTicker`], which re-evaluates only the subtrees whose conditions changed so that
 //! simulating the nominal plan of a 10k-goal task stays linear. Tests check they agree.
 
-use std::collections::{BTreeSet, HashMap, HashSet};
+use std::collections::BTreeSet;
+
+use crate::{HashMap, HashSet};
 
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{NominalPlan, Outcome, PlanEnd};
@@ -322,8 +324,8 @@ impl<'a> NominalWorld<'a> {
             atoms,
             values: vec![false; atoms.len()],
             always: always.clone(),
-            true_by_condition: HashMap::new(),
-            true_by_first_arg: HashMap::new(),
+            true_by_condition: HashMap::default(),
+            true_by_first_arg: HashMap::default(),
             hash: 0,
         };
         for atom in always {
@@ -430,7 +432,7 @@ pub fn nominal_plan(bt: &Bt, model: &Model) -> NominalPlan {
     let mut world = NominalWorld::new(model, bt, &atoms);
     let mut ticker = IncrementalTicker::new(bt, &atoms);
     let bound = bt.len() * 4 + 16;
-    let mut seen: HashSet<u128> = HashSet::new();
+    let mut seen: HashSet<u128> = HashSet::default();
     seen.insert(world.hash());
     let mut steps = Vec::new();
     loop {
