@@ -240,6 +240,33 @@ impl<W: World + ?Sized> Engine<W> {
         &self.actions[action as usize].label
     }
 
+    /// Trace the end of a tick of a tree-shaped executor (BT, HFSM): its status, and while it is
+    /// Running the action of the leaf that runs and the path of node ids down to it.
+    pub(crate) fn trace_tree_tick(
+        &self,
+        world: &W,
+        trace: &mut dyn TraceSink,
+        status: Status,
+        running_action: Option<u32>,
+        path: &[u32],
+    ) {
+        if !trace.enabled() {
+            return;
+        }
+        let running = status == Status::Running;
+        let active = match running_action {
+            Some(action) if running => self.action_label(action),
+            _ => "",
+        };
+        trace.record(&TraceEvent::Tick {
+            tick: self.tick,
+            time: world.time(),
+            status: Cow::Borrowed(crate::exec::bt::status_name(status)),
+            active: Cow::Borrowed(active),
+            path: Cow::Borrowed(if running { path } else { &[] }),
+        });
+    }
+
     pub(crate) fn running(&self) -> Option<RunningSkill> {
         self.running
     }

@@ -10,13 +10,11 @@
 //! at `end`, so the next sibling of child `c` is `end[c]`. A tick walks it with an explicit stack
 //! allocated at load time (bounded by the tree's depth): no recursion, no allocation per tick.
 
-use std::borrow::Cow;
-
 use policyc_ir::bt::{Bt, NodeId, NodeKind};
 
 use crate::engine::{Catalog, Engine};
 use crate::skill::{Status, World};
-use crate::trace::{TraceEvent, TraceSink};
+use crate::trace::TraceSink;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Op {
@@ -133,22 +131,8 @@ impl BtExecutor {
     ) -> Status {
         let status = self.walk(engine, world, trace);
         engine.halt_unreached(world, trace);
-        if trace.enabled() {
-            let active = match self.active_leaf {
-                Some(leaf) if status == Status::Running => {
-                    engine.action_label(self.tree.nodes[leaf as usize].payload)
-                }
-                _ => "",
-            };
-            let path: &[u32] = if status == Status::Running { &self.active_path } else { &[] };
-            trace.record(&TraceEvent::Tick {
-                tick: engine.tick,
-                time: world.time(),
-                status: Cow::Borrowed(status_name(status)),
-                active: Cow::Borrowed(active),
-                path: Cow::Borrowed(path),
-            });
-        }
+        let running_action = self.active_leaf.map(|leaf| self.tree.nodes[leaf as usize].payload);
+        engine.trace_tree_tick(world, trace, status, running_action, &self.active_path);
         status
     }
 

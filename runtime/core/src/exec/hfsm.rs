@@ -8,14 +8,11 @@
 //! The wiring is copied once into flat tables (three entries per child slot, one per outcome),
 //! and the walk uses a stack allocated at load time: no allocation per tick.
 
-use std::borrow::Cow;
-
 use policyc_ir::hfsm::{ContainerKind, Hfsm, Outcome as IrOutcome, WireTarget};
 
 use crate::engine::{Catalog, Engine};
-use crate::exec::bt::status_name;
 use crate::skill::{Status, World};
-use crate::trace::{TraceEvent, TraceSink};
+use crate::trace::TraceSink;
 
 /// A wire table entry: `0..EXIT_RUNNING` enter that child position; else exit or no wire.
 const EXIT_RUNNING: u32 = u32::MAX - 3;
@@ -111,21 +108,8 @@ impl HfsmExecutor {
     ) -> Status {
         let status = self.walk(engine, world, trace);
         engine.halt_unreached(world, trace);
-        if trace.enabled() {
-            let running = status == Status::Running;
-            let active = match self.active_leaf {
-                Some(leaf) if running => engine.action_label(self.containers[leaf as usize].payload),
-                _ => "",
-            };
-            let path: &[u32] = if running { &self.active_path } else { &[] };
-            trace.record(&TraceEvent::Tick {
-                tick: engine.tick,
-                time: world.time(),
-                status: Cow::Borrowed(status_name(status)),
-                active: Cow::Borrowed(active),
-                path: Cow::Borrowed(path),
-            });
-        }
+        let running_action = self.active_leaf.map(|leaf| self.containers[leaf as usize].payload);
+        engine.trace_tree_tick(world, trace, status, running_action, &self.active_path);
         status
     }
 
