@@ -280,7 +280,8 @@ fn print_summary(summary: &RunSummary, stats: Option<&policyc_sim::RunStats>, wa
         "skills: {} started, {} failed, {} preempted, {} recoveries\n",
         summary.skill_starts, summary.skill_failures, summary.preemptions, summary.recoveries
     );
-    for (action, counts) in &summary.skills {
+    // Actions the policy could run but never started are not worth a line each.
+    for (action, counts) in summary.skills.iter().filter(|(_, counts)| counts.starts > 0) {
         out += &format!(
             "  {action}: {} started, {} succeeded, {} failed, {} cancelled\n",
             counts.starts, counts.successes, counts.failures, counts.cancels
