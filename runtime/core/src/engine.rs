@@ -373,7 +373,7 @@ impl<W: World + ?Sized> Engine<W> {
     fn chatter_message(&self, (first, second): (u32, u32)) -> String {
         let limit = self.detector.limit().unwrap_or_default();
         format!(
-            "chattering: {} and {} keep preempting each other ({} times within {} ticks)",
+            "{} and {} keep preempting each other ({} times within {} ticks)",
             self.action_label(first),
             self.action_label(second),
             limit.max_preemptions + 1,
