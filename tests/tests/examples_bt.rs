@@ -2,22 +2,11 @@
 //! and emits in every format; the chattering example is refused unless chattering is allowed.
 #![allow(clippy::unwrap_used)]
 
-use std::path::PathBuf;
-
 use policyc_ir::bt::Bt;
 use policyc_ir::emit::bt as emit;
-use policyc_sema::{analyze, Analysis, Options, Stdlib};
+use policyc_sema::Options;
 use policyc_syntax::Code;
-
-fn examples_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples")
-}
-
-fn analyze_example(name: &str, options: Options) -> Analysis {
-    let path = examples_dir().join(name);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    analyze(name, &text, &Stdlib, options)
-}
+use policyc_tests::{analyze_example, example_names, examples_dir};
 
 /// (Fallback, Sequence, Condition, Action) counts.
 type KindCounts = (usize, usize, usize, usize);
@@ -42,12 +31,7 @@ const EXAMPLES: &[(&str, bool, KindCounts)] = &[
 
 #[test]
 fn every_example_is_listed() {
-    let mut on_disk: Vec<String> = std::fs::read_dir(examples_dir())
-        .unwrap()
-        .map(|entry| entry.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|name| name.ends_with(".pol"))
-        .collect();
-    on_disk.sort();
+    let on_disk = example_names();
     let mut listed: Vec<String> = EXAMPLES.iter().map(|(name, _, _)| name.to_string()).collect();
     listed.sort();
     assert_eq!(on_disk, listed);

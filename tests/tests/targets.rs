@@ -3,8 +3,6 @@
 //! between the paper's development steps, and every emitter.
 #![allow(clippy::unwrap_used)]
 
-use std::path::PathBuf;
-
 use policyc_ir::bt::Bt;
 use policyc_ir::emit::fsm as emit;
 use policyc_ir::ged::GedOptions;
@@ -12,17 +10,12 @@ use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_ir::metrics::{diff, task_metrics, Target};
 use policyc_ir::model::Model;
 use policyc_ir::verify::{verify, VerifyOptions};
-use policyc_sema::{analyze, Options, Stdlib};
-
-fn examples_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples")
-}
+use policyc_sema::Options;
+use policyc_tests::{analyze_example, example_names};
 
 /// The BT and model of an example (chattering allowed, so the chattering example compiles).
 fn compile(name: &str) -> (Bt, Model) {
-    let path = examples_dir().join(name);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let analysis = analyze(name, &text, &Stdlib, Options { allow_chattering: true });
+    let analysis = analyze_example(name, Options { allow_chattering: true });
     assert!(!analysis.has_errors(), "{name}: {:?}", analysis.diagnostics);
     let bt = analysis.bts.into_iter().next().flatten().unwrap_or_else(|| panic!("{name}: no BT"));
     (bt, analysis.model)
@@ -47,12 +40,7 @@ const EXAMPLES: &[(&str, Counts, u64)] = &[
 
 #[test]
 fn every_example_is_listed() {
-    let mut on_disk: Vec<String> = std::fs::read_dir(examples_dir())
-        .unwrap()
-        .map(|entry| entry.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|name| name.ends_with(".pol"))
-        .collect();
-    on_disk.sort();
+    let on_disk = example_names();
     let mut listed: Vec<String> = EXAMPLES.iter().map(|(name, _, _)| name.to_string()).collect();
     listed.sort();
     assert_eq!(on_disk, listed);

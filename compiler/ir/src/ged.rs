@@ -230,6 +230,23 @@ struct PendingBundle {
 }
 
 impl Prepared {
+    /// The ordered pairs incident to node `u` with their bundles: out-pairs, in-pairs whose
+    /// other end is not in `counted_elsewhere` (those are counted as that node's out-pair), and
+    /// the self-loop, each exactly once.
+    fn incident_pairs<'a>(
+        &'a self,
+        u: usize,
+        counted_elsewhere: &'a [usize],
+    ) -> impl Iterator<Item = ((u32, u32), usize)> + 'a {
+        let out = self.out[u].iter().map(move |&(w, b)| ((u as u32, w), b));
+        let inn = self.inn[u]
+            .iter()
+            .filter(move |&&(w, _)| !counted_elsewhere.contains(&(w as usize)))
+            .map(move |&(w, b)| ((w, u as u32), b));
+        let loops = self.loops[u].map(|b| ((u as u32, u as u32), b));
+        out.chain(inn).chain(loops)
+    }
+
     fn new(graph: &Graph, labeled: bool, nodes: &mut Interner, edges: &mut Interner) -> Prepared {
         let n = graph.nodes.len();
         let hint_labels: Vec<u32> = graph.nodes.iter().map(|node| nodes.id(&node.label)).collect();
@@ -909,13 +926,7 @@ fn affected_cost(
             Some(v) => u64::from(g1.cost_labels[u] != g2.cost_labels[v as usize]),
             None => 1,
         };
-        let out = g1.out[u].iter().map(|&(w, b)| ((u as u32, w), b));
-        let inn = g1.inn[u]
-            .iter()
-            .filter(|&&(w, _)| !moved.contains(&(w as usize)))
-            .map(|&(w, b)| ((w, u as u32), b));
-        let loops = g1.loops[u].map(|b| ((u as u32, u as u32), b));
-        for (key, bundle) in out.chain(inn).chain(loops) {
+        for (key, bundle) in g1.incident_pairs(u, moved) {
             cost += match (mapping[key.0 as usize], mapping[key.1 as usize]) {
                 (Some(c), Some(d)) => bundle_cost(&g1.bundles[bundle], g2.bundle(c, d)),
                 _ => g1.bundles[bundle].len() as u64,
@@ -926,13 +937,7 @@ fn affected_cost(
         if inverse[v].is_none() {
             cost += 1;
         }
-        let out = g2.out[v].iter().map(|&(w, b)| ((v as u32, w), b));
-        let inn = g2.inn[v]
-            .iter()
-            .filter(|&&(w, _)| !touched.contains(&(w as usize)))
-            .map(|&(w, b)| ((w, v as u32), b));
-        let loops = g2.loops[v].map(|b| ((v as u32, v as u32), b));
-        for (key, bundle) in out.chain(inn).chain(loops) {
+        for (key, bundle) in g2.incident_pairs(v, touched) {
             let covered = match (inverse[key.0 as usize], inverse[key.1 as usize]) {
                 (Some(a), Some(b)) => g1.pairs.contains_key(&(a, b)),
                 _ => false,
