@@ -12,6 +12,10 @@ use render::MessageFormat;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// mimalloc instead of glibc malloc: see the workspace Cargo.toml (allocation-heavy trees).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(name = "policyc", version, about = "A language and compiler for robot task policies")]
 struct Cli {

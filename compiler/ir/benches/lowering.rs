@@ -10,6 +10,10 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use policyc_ir::metrics::{task_metrics_of, CompiledTargets};
 
+/// The `policyc` binary's allocator, so the benchmark measures what users run.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn lowering_and_metrics(c: &mut Criterion) {
     let mut group = c.benchmark_group("lower+metrics");
     group.sample_size(10);

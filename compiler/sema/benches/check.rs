@@ -13,6 +13,10 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use policyc_sema::{analyze, Options, Stdlib};
 
+/// The `policyc` binary's allocator, so the benchmark measures what users run.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Lines of one generated block (see [`generated_file`]).
 const BLOCK_LINES: usize = 12;
 

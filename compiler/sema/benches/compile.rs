@@ -16,6 +16,10 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use policyc_ir::emit::bt::json;
 use policyc_sema::{analyze, plan::plan, Options, Stdlib};
 
+/// The `policyc` binary's allocator, so the benchmark measures what users run.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// `use moma`, `goals` cubes (ten per `entity` line) and one delivery, one `for` goal.
 fn generated_task(goals: usize) -> String {
     let mut text = String::from("// Generated for the compile benchmark.\nuse moma\n\n");
