@@ -216,6 +216,55 @@ fn json_follows_the_documented_schema() {
     );
 }
 
+/// Numbers of every width (ids past 10k, offsets up to `u32::MAX`) and spans that repeat,
+/// alternate and collide, as the emitter's number formatting and span cache see them.
+#[test]
+fn json_numbers_and_spans_round_trip_on_a_wide_tree() {
+    let m = model(&["cube", "delivery"]);
+    let edges = [0, 1, 9, 10, 99, 100, 999, 1_000, 65_535, 99_999, 100_000, 4_294_967_294, u32::MAX];
+    let span_of = |i: u32| -> Span {
+        match i % 5 {
+            // A few spans that repeat all over the tree.
+            0 | 1 => Span { file: FileId(i % 3), start: 100 + i % 4, end: 200 + i % 4 },
+            // Every width of number.
+            2 => {
+                let edge = edges[(i as usize / 5) % edges.len()];
+                Span { file: FileId(edge), start: edge, end: edge }
+            }
+            // Distinct spans, more than the cache holds.
+            _ => Span { file: FileId(0), start: i.wrapping_mul(2_654_435_761), end: i * 7 },
+        }
+    };
+    let count = 12_000u32;
+    let mut nodes =
+        vec![BtNode { kind: NodeKind::Sequence, children: Vec::new(), parent: None, span: span_of(0) }];
+    for i in 1..count {
+        let kind = if i % 2 == 0 {
+            NodeKind::Condition(GroundAtom { condition: ConditionId(2), args: vec![EntityId(i % 2)] })
+        } else {
+            NodeKind::Sequence
+        };
+        nodes.push(BtNode { kind, children: Vec::new(), parent: Some(Bt::ROOT), span: span_of(i) });
+        nodes[0].children.push(NodeId(i));
+    }
+    let bt = Bt { task: "Wide".into(), nodes, goals: Vec::new() };
+    let value: serde_json::Value = serde_json::from_str(&json(&m, &bt)).unwrap();
+    let nodes = value["nodes"].as_array().unwrap();
+    assert_eq!(nodes.len(), count as usize);
+    for (i, node) in nodes.iter().enumerate() {
+        let expected = span_of(i as u32);
+        assert_eq!(node["id"], i);
+        assert_eq!(
+            node["span"],
+            serde_json::json!({"file": expected.file.0, "start": expected.start, "end": expected.end})
+        );
+        assert_eq!(node["parent"], if i == 0 { serde_json::Value::Null } else { serde_json::json!(0) });
+    }
+    let children: Vec<u64> =
+        nodes[0]["children"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).collect();
+    assert_eq!(children, (1..count as u64).collect::<Vec<_>>());
+}
+
 #[test]
 fn json_escapes_strings() {
     let m = model(&["a\"b\\c\nd", "delivery"]);

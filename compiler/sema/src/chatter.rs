@@ -19,7 +19,7 @@ use std::collections::{BTreeMap, BinaryHeap};
 use policyc_ir::model::{ConditionId, EntityId, GoalKind, Model, PatternArg, SkillId, Task};
 use policyc_syntax::{Code, Diagnostic, Edit, Fix, Severity, SourceMap, Span};
 
-use crate::falsify::{falsifies, undo_keys};
+use crate::falsify::{falsifies_ref, undo_keys_ref};
 use crate::plan::{ActionIdx, AtomIdx, Expansion, FastMap, MAX_DEPTH};
 use crate::Options;
 
@@ -76,13 +76,15 @@ pub(crate) fn check(
 ) -> Checked {
     let mut by_skill: BTreeMap<SkillId, SourceConflicts> = BTreeMap::new();
     let mut index = ConflictIndex::default();
-    for action in 0..expansion.acts.len() as ActionIdx {
+    let mut conflicts = Vec::new();
+    for action in 0..expansion.action_count() as ActionIdx {
         let pre = expansion.pre(action);
         if pre.len() < 2 || pre.iter().any(|&p| expansion.cond(p).failed) {
             continue;
         }
         let skill = expansion.action(action).skill;
-        for (undoer, undone) in index.ground_conflicts(expansion, pre) {
+        index.ground_conflicts(expansion, pre, &mut conflicts);
+        for &(undoer, undone) in &conflicts {
             let witness = Witness { undoer: pre[undoer], undone: pre[undone] };
             by_skill.entry(skill).or_default().entry((undoer, undone)).or_insert(witness);
         }
@@ -91,7 +93,8 @@ pub(crate) fn check(
     let mut goal_conflicts = SourceConflicts::new();
     let line_of_goal = goal_lines(task);
     if goal_atoms.len() >= 2 && !goal_atoms.iter().any(|&g| expansion.cond(g).failed) {
-        for (undoer, undone) in index.ground_conflicts(expansion, goal_atoms) {
+        index.ground_conflicts(expansion, goal_atoms, &mut conflicts);
+        for &(undoer, undone) in &conflicts {
             let (undoer_line, undone_line) = (line_of_goal[undoer], line_of_goal[undone]);
             // Two instances of one `for` line: only a later one undoing an earlier one chatters,
             // and no order of the lines can fix it (a self-loop, reported as a cycle).
@@ -126,26 +129,74 @@ fn goal_lines(task: &Task) -> Vec<usize> {
 }
 
 /// Finds, for a sequence of ground atoms, every pair where achieving one undoes another.
-/// Long sequences (goal lists) are indexed by condition and by (condition, argument position,
-/// entity), as sorted vectors, so an action only looks at the items it could falsify.
+/// Long sequences (goal lists) are indexed by condition and by (argument position, condition,
+/// entity), as sorted vectors whose runs of equal keys are found through a hash map (one
+/// look-up instead of a binary search per key), so an action only looks at the items it
+/// could falsify.
 #[derive(Default)]
 struct ConflictIndex {
-    by_condition: Vec<(ConditionId, usize)>,
-    by_argument: Vec<(ConditionId, usize, EntityId, usize)>,
+    /// By condition id: some item has this condition (most undo keys name none, and need no
+    /// look-up).
+    present: Vec<bool>,
+    /// `(condition, item)`, sorted.
+    by_condition: Vec<(ConditionId, u32)>,
+    /// `(argument position, condition, entity, item)`, sorted. Built position by position, so
+    /// a goal list written in entity order is already sorted.
+    by_argument: Vec<(u32, ConditionId, EntityId, u32)>,
+    /// Condition → its run in `by_condition`.
+    condition_runs: FastMap<ConditionId, Run>,
+    /// (position, condition, entity) → its run in `by_argument`.
+    argument_runs: FastMap<(u32, ConditionId, EntityId), Run>,
+}
+
+/// `start..end` of a sorted vector of the [`ConflictIndex`].
+#[derive(Clone, Copy)]
+struct Run {
+    start: u32,
+    end: u32,
+}
+
+impl Run {
+    fn range(self) -> std::ops::Range<usize> {
+        self.start as usize..self.end as usize
+    }
+}
+
+/// The runs of equal keys of a sorted vector, into `runs`.
+fn runs<T, K: std::hash::Hash + Eq>(sorted: &[T], key: impl Fn(&T) -> K, runs: &mut FastMap<K, Run>) {
+    runs.clear();
+    runs.reserve(sorted.len());
+    let mut start = 0;
+    while let Some(first) = sorted.get(start) {
+        let run_key = key(first);
+        let mut end = start + 1;
+        while sorted.get(end).is_some_and(|item| key(item) == run_key) {
+            end += 1;
+        }
+        runs.insert(run_key, Run { start: start as u32, end: end as u32 });
+        start = end;
+    }
 }
 
 impl ConflictIndex {
-    /// `(undoer, undone)` item indices, sorted, where an action in the undoer's subtree
-    /// falsifies the undone item (identical atoms never conflict: one holding means both do).
-    fn ground_conflicts(&mut self, expansion: &Expansion<'_>, items: &[AtomIdx]) -> Vec<(usize, usize)> {
+    /// `(undoer, undone)` item indices, sorted, into `conflicts`, where an action in the
+    /// undoer's subtree falsifies the undone item (identical atoms never conflict: one holding
+    /// means both do).
+    fn ground_conflicts(
+        &mut self,
+        expansion: &Expansion<'_>,
+        items: &[AtomIdx],
+        conflicts: &mut Vec<(usize, usize)>,
+    ) {
         let model = expansion.model;
-        let mut conflicts = Vec::new();
+        conflicts.clear();
         if items.len() <= SMALL_SEQUENCE {
             for (undoer, &undoer_atom) in items.iter().enumerate() {
                 for &action in expansion.actions_below(undoer_atom) {
                     let ground = expansion.action(action);
                     for (undone, &undone_atom) in items.iter().enumerate() {
-                        if undone_atom != undoer_atom && falsifies(model, ground, expansion.atom(undone_atom))
+                        if undone_atom != undoer_atom
+                            && falsifies_ref(model, ground, expansion.atom(undone_atom))
                         {
                             conflicts.push((undoer, undone));
                         }
@@ -157,11 +208,11 @@ impl ConflictIndex {
             'items: for (undoer, &undoer_atom) in items.iter().enumerate() {
                 for &action in expansion.actions_below(undoer_atom) {
                     let ground = expansion.action(action);
-                    for (condition, fixed) in undo_keys(model, ground) {
+                    for (condition, fixed) in undo_keys_ref(model, ground) {
                         for undone in self.candidates(condition, fixed) {
                             let undone_atom = items[undone];
                             if undone_atom != undoer_atom
-                                && falsifies(model, ground, expansion.atom(undone_atom))
+                                && falsifies_ref(model, ground, expansion.atom(undone_atom))
                             {
                                 conflicts.push((undoer, undone));
                             }
@@ -175,36 +226,55 @@ impl ConflictIndex {
         }
         conflicts.sort_unstable();
         conflicts.dedup();
-        conflicts
     }
 
     fn build(&mut self, expansion: &Expansion<'_>, items: &[AtomIdx]) {
+        // Unmark the previous sequence's conditions (cheaper than clearing by condition count
+        // for every long pre-condition list).
+        for &(condition, _) in &self.by_condition {
+            self.present[condition.index()] = false;
+        }
         self.by_condition.clear();
         self.by_argument.clear();
+        let mut arity = 0;
         for (item, &atom) in items.iter().enumerate() {
             let ground = expansion.atom(atom);
-            self.by_condition.push((ground.condition, item));
-            for (position, &entity) in ground.args.iter().enumerate() {
-                self.by_argument.push((ground.condition, position, entity, item));
+            let condition = ground.condition.index();
+            if condition >= self.present.len() {
+                self.present.resize(condition + 1, false);
+            }
+            self.present[condition] = true;
+            self.by_condition.push((ground.condition, item as u32));
+            arity = arity.max(ground.args.len());
+        }
+        for position in 0..arity {
+            for (item, &atom) in items.iter().enumerate() {
+                let ground = expansion.atom(atom);
+                if let Some(&entity) = ground.args.get(position) {
+                    self.by_argument.push((position as u32, ground.condition, entity, item as u32));
+                }
             }
         }
         self.by_condition.sort_unstable();
         self.by_argument.sort_unstable();
+        runs(&self.by_condition, |&(c, _)| c, &mut self.condition_runs);
+        runs(&self.by_argument, |&(p, c, e, _)| (p, c, e), &mut self.argument_runs);
     }
 
-    /// The items an undo key may hit: a sorted range of the index.
+    /// The items an undo key may hit: a run of the index.
     fn candidates(&self, condition: ConditionId, fixed: Option<(usize, EntityId)>) -> CandidateItems<'_> {
+        if !self.present.get(condition.index()).copied().unwrap_or(false) {
+            return CandidateItems::Condition([].iter());
+        }
         match fixed {
             Some((position, entity)) => {
-                let key = (condition, position, entity);
-                let start = self.by_argument.partition_point(|&(c, p, e, _)| (c, p, e) < key);
-                let end = self.by_argument.partition_point(|&(c, p, e, _)| (c, p, e) <= key);
-                CandidateItems::Argument(self.by_argument[start..end].iter())
+                let key = (position as u32, condition, entity);
+                let run = self.argument_runs.get(&key).map_or(0..0, |r| r.range());
+                CandidateItems::Argument(self.by_argument[run].iter())
             }
             None => {
-                let start = self.by_condition.partition_point(|&(c, _)| c < condition);
-                let end = self.by_condition.partition_point(|&(c, _)| c <= condition);
-                CandidateItems::Condition(self.by_condition[start..end].iter())
+                let run = self.condition_runs.get(&condition).map_or(0..0, |r| r.range());
+                CandidateItems::Condition(self.by_condition[run].iter())
             }
         }
     }
@@ -212,8 +282,8 @@ impl ConflictIndex {
 
 /// A range of one of the [`ConflictIndex`] vectors, iterated as item numbers.
 enum CandidateItems<'i> {
-    Condition(std::slice::Iter<'i, (ConditionId, usize)>),
-    Argument(std::slice::Iter<'i, (ConditionId, usize, EntityId, usize)>),
+    Condition(std::slice::Iter<'i, (ConditionId, u32)>),
+    Argument(std::slice::Iter<'i, (u32, ConditionId, EntityId, u32)>),
 }
 
 impl Iterator for CandidateItems<'_> {
@@ -221,8 +291,8 @@ impl Iterator for CandidateItems<'_> {
 
     fn next(&mut self) -> Option<usize> {
         match self {
-            CandidateItems::Condition(range) => range.next().map(|&(_, item)| item),
-            CandidateItems::Argument(range) => range.next().map(|&(_, _, _, item)| item),
+            CandidateItems::Condition(range) => range.next().map(|&(_, item)| item as usize),
+            CandidateItems::Argument(range) => range.next().map(|&(_, _, _, item)| item as usize),
         }
     }
 }
@@ -269,8 +339,8 @@ fn order_diagnostic(
     order: &[usize],
 ) -> Diagnostic {
     let model = expansion.model;
-    let later = model.atom_name(expansion.atom(witness.undoer));
-    let earlier = model.atom_name(expansion.atom(witness.undone));
+    let later = expansion.atom_name(witness.undoer);
+    let earlier = expansion.atom_name(witness.undone);
     let (chain, culprit) = chain_text(expansion, witness);
     let (message, help, fix_message) = match source {
         SequenceSource::Pre(skill) => {
@@ -318,7 +388,7 @@ fn cycle_diagnostic(
     let names: Vec<String> = cycle
         .iter()
         .filter_map(|edge| conflicts.get(edge))
-        .map(|w| format!("`{}`", model.atom_name(expansion.atom(w.undoer))))
+        .map(|w| format!("`{}`", expansion.atom_name(w.undoer)))
         .collect();
     let mut diagnostic = Diagnostic::new(
         Code::ChatteringCycle,
@@ -333,7 +403,7 @@ fn cycle_diagnostic(
             continue;
         };
         let (chain, culprit) = chain_text(expansion, witness);
-        let undone = model.atom_name(expansion.atom(witness.undone));
+        let undone = expansion.atom_name(witness.undone);
         let message = format!("achieving this undoes `{undone}` (by `{culprit}`)");
         diagnostic = if index == 0 {
             diagnostic.with_primary_message(message)
@@ -493,15 +563,15 @@ fn rotate_to_smallest(mut cycle: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
 fn chain_text(expansion: &Expansion<'_>, witness: Witness) -> (String, String) {
     let model = expansion.model;
     let undone = expansion.atom(witness.undone);
-    let undoes = |action: ActionIdx| falsifies(model, expansion.action(action), undone);
-    let mut parts = vec![model.atom_name(expansion.atom(witness.undoer))];
+    let undoes = |action: ActionIdx| falsifies_ref(model, expansion.action(action), undone);
+    let mut parts = vec![expansion.atom_name(witness.undoer)];
     let mut condition = witness.undoer;
     let mut culprit = None;
     // Each step goes one condition deeper, so the walk is bounded by the expansion depth.
     for _ in 0..=MAX_DEPTH {
         let achievers = expansion.achievers(condition);
         if let Some(&action) = achievers.iter().find(|&&a| undoes(a)) {
-            parts.push(model.action_name(expansion.action(action)));
+            parts.push(expansion.action_name(action));
             culprit = Some(action);
             break;
         }
@@ -515,10 +585,10 @@ fn chain_text(expansion: &Expansion<'_>, witness: Witness) -> (String, String) {
         let Some((action, pre)) = next else {
             break;
         };
-        parts.push(model.action_name(expansion.action(action)));
-        parts.push(model.atom_name(expansion.atom(pre)));
+        parts.push(expansion.action_name(action));
+        parts.push(expansion.atom_name(pre));
         condition = pre;
     }
-    let culprit = culprit.map_or_else(|| "?".to_string(), |a| model.action_name(expansion.action(a)));
-    (format!("{} falsifies {}", parts.join(" ← "), model.atom_name(undone)), culprit)
+    let culprit = culprit.map_or_else(|| "?".to_string(), |a| expansion.action_name(a));
+    (format!("{} falsifies {}", parts.join(" ← "), expansion.atom_name(witness.undone)), culprit)
 }

@@ -12,15 +12,56 @@
 //! - it makes `C(x)` true for an `exclusive` condition `C` and the atom is `C(y)` with y ≠ x
 //!   (the robot is at one place at a time).
 
-use policyc_ir::model::{AtomPattern, ConditionId, EntityId, GroundAction, GroundAtom, Model, PatternArg};
+use policyc_ir::model::{
+    AtomPattern, ConditionId, EntityId, GroundAction, GroundAtom, Model, PatternArg, SkillId,
+};
+
+/// A ground atom by parts, borrowed from wherever its arguments are stored (the planner keeps
+/// them in one arena instead of a vector per atom).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct AtomRef<'a> {
+    pub condition: ConditionId,
+    pub args: &'a [EntityId],
+}
+
+/// A ground action by parts; see [`AtomRef`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct ActionRef<'a> {
+    pub skill: SkillId,
+    pub args: &'a [EntityId],
+}
+
+impl AtomRef<'_> {
+    pub fn of(atom: &GroundAtom) -> AtomRef<'_> {
+        AtomRef { condition: atom.condition, args: &atom.args }
+    }
+
+    pub fn to_owned(self) -> GroundAtom {
+        GroundAtom { condition: self.condition, args: self.args.to_vec() }
+    }
+}
+
+impl ActionRef<'_> {
+    pub fn of(action: &GroundAction) -> ActionRef<'_> {
+        ActionRef { skill: action.skill, args: &action.args }
+    }
+
+    pub fn to_owned(self) -> GroundAction {
+        GroundAction { skill: self.skill, args: self.args.to_vec() }
+    }
+}
 
 /// Does `pattern`, instantiated with the action's arguments, match `atom`? `_` matches anything.
 /// A parameter index out of range (a malformed model) never matches.
 pub fn pattern_matches(pattern: &AtomPattern, action_args: &[EntityId], atom: &GroundAtom) -> bool {
+    matches(pattern, action_args, AtomRef::of(atom))
+}
+
+fn matches(pattern: &AtomPattern, action_args: &[EntityId], atom: AtomRef<'_>) -> bool {
     if pattern.condition != atom.condition || pattern.args.len() != atom.args.len() {
         return false;
     }
-    pattern.args.iter().zip(&atom.args).all(|(arg, &entity)| match *arg {
+    pattern.args.iter().zip(atom.args).all(|(arg, &entity)| match *arg {
         PatternArg::Param(i) => action_args.get(i) == Some(&entity),
         PatternArg::Entity(e) => e == entity,
         PatternArg::Wildcard => true,
@@ -29,20 +70,29 @@ pub fn pattern_matches(pattern: &AtomPattern, action_args: &[EntityId], atom: &G
 
 /// Does the action make `atom` true (one of its `post` atoms is exactly `atom`)?
 pub fn makes_true(model: &Model, action: &GroundAction, atom: &GroundAtom) -> bool {
-    model.skill(action.skill).post.iter().any(|post| pattern_matches(post, &action.args, atom))
+    makes_true_ref(model, ActionRef::of(action), AtomRef::of(atom))
+}
+
+fn makes_true_ref(model: &Model, action: ActionRef<'_>, atom: AtomRef<'_>) -> bool {
+    model.skill(action.skill).post.iter().any(|post| matches(post, action.args, atom))
 }
 
 /// Does the action make `atom` false? See the module documentation for the rule.
 pub fn falsifies(model: &Model, action: &GroundAction, atom: &GroundAtom) -> bool {
+    falsifies_ref(model, ActionRef::of(action), AtomRef::of(atom))
+}
+
+/// [`falsifies`] on borrowed parts.
+pub(crate) fn falsifies_ref(model: &Model, action: ActionRef<'_>, atom: AtomRef<'_>) -> bool {
     let skill = model.skill(action.skill);
-    let deleted = skill.del.iter().any(|del| pattern_matches(del, &action.args, atom));
+    let deleted = skill.del.iter().any(|del| matches(del, action.args, atom));
     let displaced = !deleted
         && model.condition(atom.condition).exclusive
         && skill
             .post
             .iter()
-            .any(|post| post.condition == atom.condition && !pattern_matches(post, &action.args, atom));
-    (deleted || displaced) && !makes_true(model, action, atom)
+            .any(|post| post.condition == atom.condition && !matches(post, action.args, atom));
+    (deleted || displaced) && !makes_true_ref(model, action, atom)
 }
 
 /// The ground atoms the action makes true, in the order of its `post` clause.
@@ -65,6 +115,14 @@ pub fn undo_keys<'a>(
     model: &'a Model,
     action: &'a GroundAction,
 ) -> impl Iterator<Item = (ConditionId, Option<(usize, EntityId)>)> + 'a {
+    undo_keys_ref(model, ActionRef::of(action))
+}
+
+/// [`undo_keys`] on borrowed parts.
+pub(crate) fn undo_keys_ref<'a>(
+    model: &'a Model,
+    action: ActionRef<'a>,
+) -> impl Iterator<Item = (ConditionId, Option<(usize, EntityId)>)> + 'a {
     let skill = model.skill(action.skill);
     let deleted = skill.del.iter().map(move |del| {
         let fixed = del.args.iter().enumerate().find_map(|(position, arg)| match *arg {
@@ -85,7 +143,7 @@ pub fn undo_keys<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use policyc_ir::model::{ConditionDef, EntityDef, ParamDef, SkillDef, SkillId, TypeDef, TypeId};
+    use policyc_ir::model::{ConditionDef, EntityDef, ParamDef, SkillDef, TypeDef, TypeId};
     use policyc_syntax::Span;
 
     fn param(name: &str) -> ParamDef {

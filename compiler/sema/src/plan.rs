@@ -19,16 +19,17 @@ use std::collections::BTreeMap;
 
 use policyc_ir::{
     bt::{Bt, BtGoal, BtNode, NodeId, NodeKind},
-    model::{ConditionId, EntityId, GroundAction, GroundAtom, Model, PatternArg, SkillId, Task},
+    model::{ConditionId, EntityId, Model, PatternArg, SkillId, Task},
 };
 use policyc_syntax::{Code, Diagnostic, SourceMap, Span};
 
+use crate::falsify::{ActionRef, AtomRef};
 use crate::Options;
 
 mod intern;
 
 pub(crate) use intern::FastMap;
-use intern::InternKey;
+use intern::Interner;
 
 /// The largest tree the planner emits. The 10k-goal benchmark (140k nodes) is well below it;
 /// an exponential expansion (two achievers per level, each needing the next level) stops here.
@@ -59,10 +60,12 @@ pub fn plan_with_sources(
     sources: Option<&SourceMap>,
 ) -> Planned {
     let mut expansion = Expansion::new(model);
-    // A goal typically needs a handful of conditions and actions; reserving avoids rehashing.
+    // A goal typically needs a handful of conditions and actions; reserving avoids regrowing
+    // and lets the interners index the task's entities densely from the first goal on.
     expansion.reserve(task.goals.len() * 4);
     let mut diagnostics = Vec::new();
-    let goal_atoms: Vec<AtomIdx> = task.goals.iter().map(|goal| expansion.intern_atom(&goal.atom)).collect();
+    let goal_atoms: Vec<AtomIdx> =
+        task.goals.iter().map(|goal| expansion.intern_atom(goal.atom.condition, &goal.atom.args)).collect();
     for (goal, &atom) in task.goals.iter().zip(&goal_atoms) {
         expansion.expand(atom, goal.atom_span);
     }
@@ -148,18 +151,21 @@ type AchieverCandidates = Vec<(SkillId, usize)>;
 /// ground actions with their pre-conditions.
 pub(crate) struct Expansion<'m> {
     pub model: &'m Model,
-    pub atoms: Vec<GroundAtom>,
-    atom_index: FastMap<InternKey, AtomIdx>,
-    pub actions: Vec<GroundAction>,
-    action_index: FastMap<InternKey, ActionIdx>,
+    /// Ground conditions by [`AtomIdx`] (head: the condition id).
+    atoms: Interner,
+    /// Ground actions by [`ActionIdx`] (head: the skill id).
+    actions: Interner,
     pub conds: Vec<CondNode>,
     pub acts: Vec<ActNode>,
     achiever_arena: Vec<ActionIdx>,
     below_arena: Vec<ActionIdx>,
     pre_arena: Vec<AtomIdx>,
-    /// Reused buffers of [`Expansion::find_achievers`].
+    /// Reused buffers of [`Expansion::find_achievers`] and [`Expansion::intern_action_args`].
     scratch_bindings: Vec<Option<EntityId>>,
     scratch_args: Vec<EntityId>,
+    scratch_pre_args: Vec<EntityId>,
+    /// The reused stack of [`Expansion::expand`].
+    scratch_stack: Vec<Frame>,
     /// By condition id: the skills whose `post` can achieve it, sorted by cost then declaration.
     candidates: Vec<AchieverCandidates>,
     problems: Problems,
@@ -204,10 +210,8 @@ impl<'m> Expansion<'m> {
         }
         Expansion {
             model,
-            atoms: Vec::new(),
-            atom_index: FastMap::default(),
-            actions: Vec::new(),
-            action_index: FastMap::default(),
+            atoms: Interner::new(model.conditions.len()),
+            actions: Interner::new(model.skills.len()),
             conds: Vec::new(),
             acts: Vec::new(),
             achiever_arena: Vec::new(),
@@ -215,17 +219,17 @@ impl<'m> Expansion<'m> {
             pre_arena: Vec::new(),
             scratch_bindings: Vec::new(),
             scratch_args: Vec::new(),
+            scratch_pre_args: Vec::new(),
+            scratch_stack: Vec::new(),
             candidates,
             problems: Problems::default(),
         }
     }
 
     pub fn reserve(&mut self, additional: usize) {
-        self.atoms.reserve(additional);
-        self.atom_index.reserve(additional);
+        self.atoms.reserve(additional, additional * 2);
         self.conds.reserve(additional);
-        self.actions.reserve(additional);
-        self.action_index.reserve(additional);
+        self.actions.reserve(additional, additional * 2);
         self.acts.reserve(additional);
         self.achiever_arena.reserve(additional);
         self.below_arena.reserve(additional * 2);
@@ -251,56 +255,54 @@ impl<'m> Expansion<'m> {
         &self.conds[atom as usize]
     }
 
-    pub fn atom(&self, atom: AtomIdx) -> &GroundAtom {
-        &self.atoms[atom as usize]
+    pub fn atom(&self, atom: AtomIdx) -> AtomRef<'_> {
+        AtomRef { condition: ConditionId(self.atoms.head(atom)), args: self.atoms.args(atom) }
     }
 
-    pub fn action(&self, action: ActionIdx) -> &GroundAction {
-        &self.actions[action as usize]
+    pub fn action(&self, action: ActionIdx) -> ActionRef<'_> {
+        ActionRef { skill: SkillId(self.actions.head(action)), args: self.actions.args(action) }
     }
 
-    pub fn intern_atom(&mut self, atom: &GroundAtom) -> AtomIdx {
-        let key = InternKey::new(atom.condition.0, &atom.args);
-        if let Some(&index) = self.atom_index.get(&key) {
-            return index;
+    /// Number of ground actions, numbered `0..`.
+    pub fn action_count(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// `ObjectAt(cube, delivery)`.
+    pub fn atom_name(&self, atom: AtomIdx) -> String {
+        self.model.atom_name(&self.atom(atom).to_owned())
+    }
+
+    /// `MoveTo(cube)`.
+    pub fn action_name(&self, action: ActionIdx) -> String {
+        self.model.action_name(&self.action(action).to_owned())
+    }
+
+    /// Intern `condition(args)`.
+    fn intern_atom(&mut self, condition: ConditionId, args: &[EntityId]) -> AtomIdx {
+        let (index, new) = self.atoms.intern(condition.0, args);
+        if new {
+            self.conds.push(CondNode {
+                visit: Visit::Unvisited,
+                achievers: Slice::default(),
+                actions_below: Slice::default(),
+                size: 1,
+                failed: false,
+            });
         }
-        self.insert_atom(key, atom.clone())
-    }
-
-    /// Intern `condition(args)`, allocating only when it is new.
-    fn intern_atom_args(&mut self, condition: ConditionId, args: &[EntityId]) -> AtomIdx {
-        let key = InternKey::new(condition.0, args);
-        if let Some(&index) = self.atom_index.get(&key) {
-            return index;
-        }
-        self.insert_atom(key, GroundAtom { condition, args: args.to_vec() })
-    }
-
-    fn insert_atom(&mut self, key: InternKey, atom: GroundAtom) -> AtomIdx {
-        let index = self.atoms.len() as AtomIdx;
-        self.atoms.push(atom);
-        self.atom_index.insert(key, index);
-        self.conds.push(CondNode {
-            visit: Visit::Unvisited,
-            achievers: Slice::default(),
-            actions_below: Slice::default(),
-            size: 1,
-            failed: false,
-        });
         index
     }
 
-    /// Intern `skill(args)` and ground its pre-conditions, allocating only when it is new.
+    /// Intern `skill(args)` and, when it is new, ground its pre-conditions.
     fn intern_action_args(&mut self, skill_id: SkillId, args: &[EntityId]) -> ActionIdx {
-        let key = InternKey::new(skill_id.0, args);
-        if let Some(&index) = self.action_index.get(&key) {
+        let (index, new) = self.actions.intern(skill_id.0, args);
+        if !new {
             return index;
         }
-        let index = self.actions.len() as ActionIdx;
         let model = self.model;
         let skill = model.skill(skill_id);
-        let mut pre_args: Vec<EntityId> = Vec::new();
-        let mut pre = Vec::with_capacity(skill.pre.len());
+        let mut pre_args = std::mem::take(&mut self.scratch_pre_args);
+        let start = self.pre_arena.len() as u32;
         for pattern in &skill.pre {
             pre_args.clear();
             let grounded = pattern.args.iter().all(|arg| {
@@ -313,14 +315,13 @@ impl<'m> Expansion<'m> {
                 entity.map(|e| pre_args.push(e)).is_some()
             });
             if grounded {
-                pre.push(self.intern_atom_args(pattern.condition, &pre_args));
+                let atom = self.intern_atom(pattern.condition, &pre_args);
+                self.pre_arena.push(atom);
             }
         }
-        let start = self.pre_arena.len() as u32;
-        self.pre_arena.extend_from_slice(&pre);
-        self.actions.push(GroundAction { skill: skill_id, args: args.to_vec() });
-        self.action_index.insert(key, index);
-        self.acts.push(ActNode { pre: Slice { start, len: pre.len() as u32 } });
+        self.scratch_pre_args = pre_args;
+        let len = self.pre_arena.len() as u32 - start;
+        self.acts.push(ActNode { pre: Slice { start, len } });
         index
     }
 
@@ -329,21 +330,21 @@ impl<'m> Expansion<'m> {
     fn find_achievers(&mut self, atom: AtomIdx) -> Slice {
         let model = self.model;
         let start = self.achiever_arena.len();
-        let condition = self.atoms[atom as usize].condition;
-        let candidate_count = self.candidates.get(condition.index()).map_or(0, Vec::len);
+        let condition = self.atoms.head(atom) as usize;
+        let candidate_count = self.candidates.get(condition).map_or(0, Vec::len);
         let mut bindings = std::mem::take(&mut self.scratch_bindings);
         let mut args = std::mem::take(&mut self.scratch_args);
         for candidate in 0..candidate_count {
-            let (skill_id, post_index) = self.candidates[condition.index()][candidate];
+            let (skill_id, post_index) = self.candidates[condition][candidate];
             let skill = model.skill(skill_id);
             let post = &skill.post[post_index];
-            let ground = &self.atoms[atom as usize];
-            if post.args.len() != ground.args.len() {
+            let ground = self.atoms.args(atom);
+            if post.args.len() != ground.len() {
                 continue;
             }
             bindings.clear();
             bindings.resize(skill.params.len(), None);
-            let unifies = post.args.iter().zip(&ground.args).all(|(arg, &entity)| match *arg {
+            let unifies = post.args.iter().zip(ground).all(|(arg, &entity)| match *arg {
                 PatternArg::Param(i) => match bindings.get(i) {
                     Some(Some(bound)) => *bound == entity,
                     Some(None) => {
@@ -436,7 +437,8 @@ impl<'m> Expansion<'m> {
         }
         self.enter(root);
         self.note_goal_achievers(root, goal_span);
-        let mut stack = vec![Frame { cond: root, achiever: 0, pre: 0 }];
+        let mut stack = std::mem::take(&mut self.scratch_stack);
+        stack.push(Frame { cond: root, achiever: 0, pre: 0 });
         while let Some(frame) = stack.last_mut() {
             let cond = frame.cond;
             let Some(&action) = self.achievers(cond).get(frame.achiever) else {
@@ -470,10 +472,11 @@ impl<'m> Expansion<'m> {
             // one left unvisited at the depth limit has not looked for achievers yet.
             let pre_cond = &self.conds[pre as usize];
             if pre_cond.achievers.len == 0 && pre_cond.visit != Visit::Unvisited {
-                let skill = self.actions[action as usize].skill;
+                let skill = self.action(action).skill;
                 self.problems.unachieved.entry((skill, pre_index)).or_insert(pre);
             }
         }
+        self.scratch_stack = stack;
     }
 
     /// A goal nobody achieves is an error (a pre-condition nobody achieves only a warning).
@@ -500,27 +503,23 @@ impl<'m> Expansion<'m> {
                 return;
             };
             let needed = chain.get(position + 1).map_or(pre, |next| next.cond);
-            let ground = &self.actions[action as usize];
-            text.push(model.atom_name(&self.atoms[condition as usize]));
-            text.push(model.action_name(ground));
-            skills.push(ground.skill);
+            let skill = self.action(action).skill;
+            text.push(self.atom_name(condition));
+            text.push(self.action_name(action));
+            skills.push(skill);
             labels.push((
-                model.skill(ground.skill).span,
-                format!(
-                    "`{}` needs `{}`",
-                    model.action_name(ground),
-                    model.atom_name(&self.atoms[needed as usize])
-                ),
+                model.skill(skill).span,
+                format!("`{}` needs `{}`", self.action_name(action), self.atom_name(needed)),
             ));
         }
-        text.push(model.atom_name(&self.atoms[pre as usize]));
+        text.push(self.atom_name(pre));
         let Some(last) = chain.last() else {
             return;
         };
         let Some(&closing_action) = self.achievers(last.cond).get(last.achiever) else {
             return;
         };
-        let closing_skill = model.skill(self.actions[closing_action as usize].skill);
+        let closing_skill = model.skill(self.action(closing_action).skill);
         let Some(closing_pre) = closing_skill.pre.get(pre_index) else {
             return;
         };
@@ -530,7 +529,7 @@ impl<'m> Expansion<'m> {
         if self.problems.cycles.contains_key(&key) {
             return;
         }
-        let pre_name = model.atom_name(&self.atoms[pre as usize]);
+        let pre_name = self.atom_name(pre);
         let mut diagnostic = Diagnostic::new(
             Code::ExpansionCycle,
             format!("expanding `{pre_name}` needs `{pre_name}` again: the expansion is a cycle"),
@@ -549,7 +548,7 @@ impl<'m> Expansion<'m> {
         if self.problems.depth_limit.is_some() {
             return;
         }
-        let skill = self.model.skill(self.actions[action as usize].skill);
+        let skill = self.model.skill(self.action(action).skill);
         let span = skill.pre.get(pre_index).map_or(skill.span, |p| p.span);
         self.problems.depth_limit = Some(
             Diagnostic::new(
@@ -569,7 +568,7 @@ impl<'m> Expansion<'m> {
         let mut has_errors = false;
         for (span, atom) in problems.no_achiever {
             has_errors = true;
-            let name = model.atom_name(self.atom(atom));
+            let name = self.atom_name(atom);
             let condition = &model.condition(self.atom(atom).condition).name;
             diagnostics.push(
                 Diagnostic::new(Code::NoAchiever, format!("no skill achieves the goal `{name}`"), span)
@@ -582,7 +581,7 @@ impl<'m> Expansion<'m> {
             let Some(pattern) = skill.pre.get(pre_index) else {
                 continue;
             };
-            let name = model.atom_name(self.atom(atom));
+            let name = self.atom_name(atom);
             diagnostics.push(
                 Diagnostic::new(
                     Code::UnachievedPrecondition,
@@ -599,7 +598,7 @@ impl<'m> Expansion<'m> {
             let Some(param_def) = skill.params.get(param) else {
                 continue;
             };
-            let name = model.atom_name(self.atom(atom));
+            let name = self.atom_name(atom);
             diagnostics.push(
                 Diagnostic::new(
                     Code::UnboundParameter,
@@ -652,6 +651,7 @@ impl<'m> Expansion<'m> {
             emitter.run();
         } else {
             let root = emitter.push(NodeKind::Sequence, task.span, None);
+            emitter.nodes[root.index()].children.reserve_exact(goals.len());
             for (goal, &atom) in task.goals.iter().zip(goals) {
                 let subtree = NodeId(emitter.nodes.len() as u32);
                 bt_goals.push(BtGoal { kind: goal.kind, atom: goal.atom.clone(), subtree, span: goal.span });
@@ -697,7 +697,7 @@ impl Emitter<'_, '_> {
             match work {
                 Work::Condition { atom, span, parent } => {
                     let achievers = expansion.achievers(atom);
-                    let condition = NodeKind::Condition(expansion.atom(atom).clone());
+                    let condition = NodeKind::Condition(expansion.atom(atom).to_owned());
                     if achievers.is_empty() {
                         self.push(condition, span, parent);
                         continue;
@@ -714,7 +714,7 @@ impl Emitter<'_, '_> {
                     let skill = model.skill(ground.skill);
                     let pre = expansion.pre(action);
                     if pre.is_empty() {
-                        self.push(NodeKind::Action(ground.clone()), skill.span, Some(parent));
+                        self.push(NodeKind::Action(ground.to_owned()), skill.span, Some(parent));
                         continue;
                     }
                     let sequence = self.push(NodeKind::Sequence, skill.span, Some(parent));
@@ -727,7 +727,11 @@ impl Emitter<'_, '_> {
                 }
                 Work::Action { action, parent } => {
                     let ground = expansion.action(action);
-                    self.push(NodeKind::Action(ground.clone()), model.skill(ground.skill).span, Some(parent));
+                    self.push(
+                        NodeKind::Action(ground.to_owned()),
+                        model.skill(ground.skill).span,
+                        Some(parent),
+                    );
                 }
             }
         }

@@ -52,6 +52,7 @@ use std::fmt::Write as _;
 
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::model::{EntityId, Model};
+use policyc_syntax::Span;
 
 /// Pre-order walk with depths, by explicit stack.
 fn walk(bt: &Bt) -> Vec<(NodeId, usize)> {
@@ -158,23 +159,77 @@ fn json_name_args(out: &mut String, model: &Model, name: &str, args: &[EntityId]
     out.push_str("], ");
 }
 
-/// Append a decimal number without going through `fmt` (the JSON of a large tree is mostly numbers).
-fn push_u32(out: &mut String, mut n: u32) {
-    let mut digits = [0u8; 10];
-    let mut start = digits.len();
-    loop {
-        start -= 1;
-        digits[start] = b'0' + (n % 10) as u8;
-        n /= 10;
-        if n == 0 {
-            break;
-        }
+/// `"00"`, `"01"`, …, `"99"`: two digits at a time.
+const DIGIT_PAIRS: &str = "0001020304050607080910111213141516171819\
+                           2021222324252627282930313233343536373839\
+                           4041424344454647484950515253545556575859\
+                           6061626364656667686970717273747576777879\
+                           8081828384858687888990919293949596979899";
+
+/// Append a decimal number without going through `fmt` (the JSON of a large tree is mostly
+/// numbers): the leading one or two digits, then pairs from a table (half the appends of one
+/// digit at a time, and no UTF-8 validation of a buffer).
+fn push_u32(out: &mut String, n: u32) {
+    let mut pairs = [0u8; 5];
+    let mut count = 0;
+    let mut rest = n;
+    while rest >= 100 {
+        pairs[count] = (rest % 100) as u8;
+        rest /= 100;
+        count += 1;
     }
-    // ASCII digits are always valid UTF-8.
-    out.push_str(std::str::from_utf8(&digits[start..]).unwrap_or("0"));
+    if rest >= 10 {
+        let at = 2 * rest as usize;
+        out.push_str(&DIGIT_PAIRS[at..at + 2]);
+    } else {
+        out.push(char::from(b'0' + rest as u8));
+    }
+    for &pair in pairs[..count].iter().rev() {
+        let at = 2 * pair as usize;
+        out.push_str(&DIGIT_PAIRS[at..at + 2]);
+    }
 }
 
-fn json_span(out: &mut String, span: policyc_syntax::Span) {
+/// `"span": {"file": 0, "start": 110, "end": 134}` for each of the recently written spans: a
+/// tree repeats the few spans of its declarations on thousands of nodes, so most nodes copy
+/// their span's text instead of formatting three numbers.
+struct SpanTexts {
+    /// Direct-mapped by a hash of the span: the span and the range of its text in `text`.
+    slots: Vec<Option<(Span, std::ops::Range<usize>)>>,
+    text: String,
+}
+
+impl SpanTexts {
+    const SLOTS: usize = 64;
+    /// Text kept before the cache starts over (bounds its memory when few spans repeat).
+    const MAX_TEXT: usize = 1 << 16;
+
+    fn new() -> SpanTexts {
+        SpanTexts { slots: vec![None; Self::SLOTS], text: String::new() }
+    }
+
+    fn push(&mut self, out: &mut String, span: Span) {
+        let hash =
+            (span.start ^ span.end.rotate_left(11) ^ span.file.0.rotate_left(22)).wrapping_mul(0x9e37_79b9);
+        let slot = (hash >> 26) as usize % Self::SLOTS;
+        if let Some((cached, range)) = &self.slots[slot] {
+            if *cached == span {
+                out.push_str(&self.text[range.clone()]);
+                return;
+            }
+        }
+        if self.text.len() > Self::MAX_TEXT {
+            self.text.clear();
+            self.slots.iter_mut().for_each(|slot| *slot = None);
+        }
+        let start = self.text.len();
+        json_span(&mut self.text, span);
+        out.push_str(&self.text[start..]);
+        self.slots[slot] = Some((span, start..self.text.len()));
+    }
+}
+
+fn json_span(out: &mut String, span: Span) {
     out.push_str("\"span\": {\"file\": ");
     push_u32(out, span.file.0);
     out.push_str(", \"start\": ");
@@ -184,10 +239,37 @@ fn json_span(out: &mut String, span: policyc_syntax::Span) {
     out.push('}');
 }
 
+/// Decimal digits of `n`.
+fn digits(n: usize) -> usize {
+    n.checked_ilog10().map_or(1, |log| log as usize + 1)
+}
+
+/// An upper bound of the length of [`json`]'s output (unless a name needs escaping), from the
+/// longest names and numbers that can occur, so the string never grows: growing a string of
+/// tens of megabytes copies it and touches twice the memory.
+fn json_capacity(model: &Model, bt: &Bt) -> usize {
+    let heads = model
+        .conditions
+        .iter()
+        .map(|c| (&c.name, &c.params))
+        .chain(model.skills.iter().map(|s| (&s.name, &s.params)));
+    let (name, params) =
+        heads.fold((0, 0), |(name, params), (n, p)| (name.max(n.len()), params.max(p.len())));
+    let arity = bt.goals.iter().map(|g| g.atom.args.len()).fold(params, usize::max);
+    let entity_name = model.entities.iter().map(|e| e.name.len()).max().unwrap_or(0);
+    // An id, or "null" as the root's parent.
+    let id = digits(bt.len()).max(4);
+    // `,\n    {"id": …, "kind": "Condition", "name": "…", "args": […], "parent": …,
+    // "children": [], "span": {"file": …, "start": …, "end": …}}` has 127 bytes of fixed text.
+    let per_node = 128 + 2 * id + name + arity * (entity_name + 4) + 3 * 10;
+    // Every node but the root is one child, written as `id, `.
+    let children = bt.len() * (id + 2);
+    256 + bt.task.len() + (bt.len() + bt.goals.len()) * per_node + children
+}
+
 /// The documented JSON schema `policyc-bt/1` (see the module documentation).
 pub fn json(model: &Model, bt: &Bt) -> String {
-    // About 130 bytes per node; over-reserving is cheaper than growing a large string.
-    let mut out = String::with_capacity(bt.len() * 160 + 256);
+    let mut out = String::with_capacity(json_capacity(model, bt));
     out.push_str("{\n  \"schema\": \"policyc-bt/1\",\n  \"task\": ");
     json_string(&mut out, &bt.task);
     out.push_str(",\n  \"root\": 0,\n  \"goals\": [");
@@ -197,13 +279,18 @@ pub fn json(model: &Model, bt: &Bt) -> String {
             crate::model::GoalKind::Always => "always",
             crate::model::GoalKind::Achieve => "goal",
         };
-        let _ = write!(out, "\"kind\": \"{kind}\", ");
+        out.push_str("\"kind\": \"");
+        out.push_str(kind);
+        out.push_str("\", ");
         json_name_args(&mut out, model, &model.condition(goal.atom.condition).name, &goal.atom.args);
-        let _ = write!(out, "\"subtree\": {}, ", goal.subtree.0);
+        out.push_str("\"subtree\": ");
+        push_u32(&mut out, goal.subtree.0);
+        out.push_str(", ");
         json_span(&mut out, goal.span);
         out.push('}');
     }
     out.push_str(if bt.goals.is_empty() { "],\n  \"nodes\": [" } else { "\n  ],\n  \"nodes\": [" });
+    let mut spans = SpanTexts::new();
     for (i, node) in bt.nodes.iter().enumerate() {
         out.push_str(if i == 0 { "\n    {" } else { ",\n    {" });
         out.push_str("\"id\": ");
@@ -236,7 +323,7 @@ pub fn json(model: &Model, bt: &Bt) -> String {
             push_u32(&mut out, child.0);
         }
         out.push_str("], ");
-        json_span(&mut out, node.span);
+        spans.push(&mut out, node.span);
         out.push('}');
     }
     out.push_str(if bt.nodes.is_empty() { "]\n}\n" } else { "\n  ]\n}\n" });
