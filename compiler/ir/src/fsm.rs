@@ -77,12 +77,74 @@ pub enum Formula {
 #[derive(Clone, Debug)]
 pub struct Guards {
     nodes: Vec<Formula>,
-    /// The first formula of each hash. Keyed by hash, not by formula, so each formula is
-    /// stored once (in `nodes`) instead of cloned into the table as well.
+    /// Formulas are found again by *anchor*: a conjunction or disjunction by its newest
+    /// operand, a negation by its operand, an atom by its first entity. Each anchor chains its
+    /// formulas (newest first) through `next`; lowering builds a formula right after its newest
+    /// operand, so the lookups stay in recently written memory (a hash table over 170k formulas
+    /// would miss the cache on nearly every lookup). `NONE`: empty chain.
+    by_operand: Vec<u32>,
+    by_entity: Vec<u32>,
+    bare_atoms: u32,
+    next: Vec<u32>,
+    /// Formulas whose anchor's chain was already `CHAIN_LIMIT` long (and the constants), by
+    /// hash: the first formula of each hash...
     interned: HashMap<u64, GuardId>,
-    /// Further formulas whose hash equals an earlier one's (rare).
+    /// ...and further formulas whose hash equals an earlier one's (rare).
     collisions: HashMap<u64, Vec<GuardId>>,
 }
+
+/// Where a formula is looked up: which chain, or the hash table.
+#[derive(Clone, Copy)]
+enum Anchor {
+    Operand(u32),
+    Entity(u32),
+    BareAtom,
+    Hashed,
+}
+
+/// A formula to intern, borrowed: the arena clones or collects it only when it is new.
+#[derive(Clone, Copy)]
+enum FormulaRef<'a> {
+    Atom(&'a GroundAtom),
+    Not(GuardId),
+    And(&'a [GuardId]),
+    Or(&'a [GuardId]),
+}
+
+impl FormulaRef<'_> {
+    fn matches(self, formula: &Formula) -> bool {
+        match (self, formula) {
+            (FormulaRef::Atom(a), Formula::Atom(b)) => a == b,
+            (FormulaRef::Not(a), Formula::Not(b)) => a == *b,
+            (FormulaRef::And(a), Formula::And(b)) | (FormulaRef::Or(a), Formula::Or(b)) => a == b.as_slice(),
+            _ => false,
+        }
+    }
+
+    fn to_formula(self) -> Formula {
+        match self {
+            FormulaRef::Atom(atom) => Formula::Atom(atom.clone()),
+            FormulaRef::Not(inner) => Formula::Not(inner),
+            FormulaRef::And(operands) => Formula::And(operands.to_vec()),
+            FormulaRef::Or(operands) => Formula::Or(operands.to_vec()),
+        }
+    }
+
+    fn anchor(self) -> Anchor {
+        match self {
+            FormulaRef::Atom(atom) => match atom.args.first() {
+                Some(entity) => Anchor::Entity(entity.0),
+                None => Anchor::BareAtom,
+            },
+            FormulaRef::Not(inner) => Anchor::Operand(inner.0),
+            FormulaRef::And(operands) | FormulaRef::Or(operands) => {
+                operands.iter().map(|g| g.0).max().map_or(Anchor::Hashed, Anchor::Operand)
+            }
+        }
+    }
+}
+
+const NONE: u32 = u32::MAX;
 
 impl Default for Guards {
     fn default() -> Self {
@@ -94,15 +156,69 @@ impl Guards {
     pub const TRUE: GuardId = GuardId(0);
     pub const FALSE: GuardId = GuardId(1);
 
+    /// Past this many formulas on one anchor, further formulas of it are hashed.
+    const CHAIN_LIMIT: u32 = 32;
+
     pub fn new() -> Guards {
-        let mut guards =
-            Guards { nodes: Vec::new(), interned: HashMap::default(), collisions: HashMap::default() };
-        guards.intern(Formula::Const(true));
-        guards.intern(Formula::Const(false));
+        Guards::with_capacity(2)
+    }
+
+    /// An arena with room for `formulas` formulas.
+    pub fn with_capacity(formulas: usize) -> Guards {
+        let mut guards = Guards {
+            nodes: Vec::with_capacity(formulas),
+            by_operand: Vec::with_capacity(formulas),
+            by_entity: Vec::new(),
+            bare_atoms: NONE,
+            next: Vec::with_capacity(formulas),
+            interned: HashMap::default(),
+            collisions: HashMap::default(),
+        };
+        guards.intern_hashed(Formula::Const(true));
+        guards.intern_hashed(Formula::Const(false));
         guards
     }
 
-    fn intern(&mut self, formula: Formula) -> GuardId {
+    /// The chain head of `anchor` (growing the head tables as needed).
+    fn head_slot(&mut self, anchor: Anchor) -> Option<&mut u32> {
+        let (table, index) = match anchor {
+            Anchor::Operand(id) => (&mut self.by_operand, id as usize),
+            Anchor::Entity(entity) => (&mut self.by_entity, entity as usize),
+            Anchor::BareAtom => return Some(&mut self.bare_atoms),
+            Anchor::Hashed => return None,
+        };
+        if table.len() <= index {
+            table.resize(index + 1, NONE);
+        }
+        Some(&mut table[index])
+    }
+
+    fn intern(&mut self, formula: FormulaRef) -> GuardId {
+        let anchor = formula.anchor();
+        let head = self.head_slot(anchor).map(|slot| *slot);
+        if let Some(head) = head {
+            let (mut current, mut length) = (head, 0);
+            while current != NONE {
+                if formula.matches(&self.nodes[current as usize]) {
+                    return GuardId(current);
+                }
+                current = self.next[current as usize];
+                length += 1;
+            }
+            if length < Guards::CHAIN_LIMIT {
+                let id = self.nodes.len() as u32;
+                self.nodes.push(formula.to_formula());
+                self.next.push(head);
+                if let Some(slot) = self.head_slot(anchor) {
+                    *slot = id;
+                }
+                return GuardId(id);
+            }
+        }
+        self.intern_hashed(formula.to_formula())
+    }
+
+    fn intern_hashed(&mut self, formula: Formula) -> GuardId {
         use std::hash::BuildHasher;
         let hash = foldhash::fast::FixedState::default().hash_one(&formula);
         let id = GuardId(self.nodes.len() as u32);
@@ -123,6 +239,7 @@ impl Guards {
             }
         }
         self.nodes.push(formula);
+        self.next.push(NONE);
         id
     }
 
@@ -139,7 +256,7 @@ impl Guards {
     }
 
     pub fn atom(&mut self, atom: &GroundAtom) -> GuardId {
-        self.intern(Formula::Atom(atom.clone()))
+        self.intern(FormulaRef::Atom(atom))
     }
 
     pub fn not(&mut self, id: GuardId) -> GuardId {
@@ -152,7 +269,7 @@ impl Guards {
                 }
             }
             Formula::Not(inner) => *inner,
-            _ => self.intern(Formula::Not(id)),
+            _ => self.intern(FormulaRef::Not(id)),
         }
     }
 
@@ -195,16 +312,20 @@ impl Guards {
             }
         }
         let sides = [flatten(self, &a, is_and), flatten(self, &b, is_and)];
-        let mut unique: Vec<GuardId> = Vec::with_capacity(sides[0].len() + sides[1].len());
+        // At most 2 × FLATTEN_LIMIT operands: gathered on the stack, collected only if new.
+        let mut buffer = [GuardId(0); 2 * FLATTEN_LIMIT];
+        let mut count = 0;
         for flattened in sides {
             for &operand in flattened {
-                if !unique.contains(&operand) {
-                    unique.push(operand);
+                if !buffer[..count].contains(&operand) {
+                    buffer[count] = operand;
+                    count += 1;
                 }
             }
         }
+        let unique = &buffer[..count];
         // A literal next to its negation decides the whole formula.
-        for &operand in &unique {
+        for &operand in unique {
             if let Formula::Not(inner) = self.formula(operand) {
                 if unique.contains(inner) {
                     return absorbing;
@@ -215,9 +336,9 @@ impl Guards {
             return unique[0];
         }
         if is_and {
-            self.intern(Formula::And(unique))
+            self.intern(FormulaRef::And(unique))
         } else {
-            self.intern(Formula::Or(unique))
+            self.intern(FormulaRef::Or(unique))
         }
     }
 

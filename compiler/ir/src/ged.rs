@@ -27,8 +27,9 @@ use crate::HashMap;
 use serde::Serialize;
 
 use crate::bt::Bt;
-use crate::fsm::Fsm;
+use crate::fsm::{Fsm, StateKind};
 use crate::hfsm::{FlatVertex, Hfsm};
+use crate::lower::names::{LocalMap, NameKey, NameKeys, Word};
 use crate::model::Model;
 
 /// One vertex of a graph to compare.
@@ -188,23 +189,32 @@ const SEARCH_LIMIT: usize = 160;
 // Prepared graphs: labels interned, edges grouped into bundles.
 
 /// A graph ready for GED: labels as small integers, parallel edges grouped per ordered pair.
+/// Flat arrays throughout (bundles, adjacency and the pair lookup are index ranges into a few
+/// vectors), so a 40k-state FSM is a handful of allocations, scanned front to back.
 struct Prepared {
     n: usize,
     /// Node labels as compared by the cost (all 0 when unlabeled).
     cost_labels: Vec<u32>,
     /// Node labels used only to guide the heuristics (the real labels, even when unlabeled).
     hint_labels: Vec<u32>,
-    /// Bundle of each ordered pair: sorted edge label ids (cost labels).
-    pairs: HashMap<(u32, u32), usize>,
-    bundles: Vec<Vec<u32>>,
-    /// Hint edge labels per bundle (sorted).
-    hint_bundles: Vec<Vec<u32>>,
-    /// Non-loop out- and in-neighbours with the bundle index.
-    out: Vec<Vec<(u32, usize)>>,
-    inn: Vec<Vec<(u32, usize)>>,
+    /// The ordered pair of each bundle, bundles in first-edge order.
+    pair_of: Vec<(u32, u32)>,
+    /// Bundle `b`'s sorted edge labels are `cost_flat[bundle_start[b]..bundle_start[b + 1]]`
+    /// (cost labels) and the same range of `hint_flat` (hint labels).
+    bundle_start: Vec<u32>,
+    cost_flat: Vec<u32>,
+    hint_flat: Vec<u32>,
+    /// Non-loop out- and in-neighbours with the bundle index, in bundle order: node `u`'s are
+    /// `out_list[out_start[u]..out_start[u + 1]]`.
+    out_start: Vec<u32>,
+    out_list: Vec<(u32, u32)>,
+    inn_start: Vec<u32>,
+    inn_list: Vec<(u32, u32)>,
+    /// Every pair's bundle (loops included), per source sorted by target: the pair lookup.
+    lookup_start: Vec<u32>,
+    lookup_list: Vec<(u32, u32)>,
     /// Bundle index of each self-loop bundle.
-    loops: Vec<Option<usize>>,
-    edge_count: u64,
+    loops: Vec<Option<u32>>,
 }
 
 struct Interner {
@@ -222,11 +232,36 @@ impl Interner {
     }
 }
 
-/// One ordered pair's edge labels while a [`Prepared`] graph is built.
-struct PendingBundle {
-    pair: (u32, u32),
-    cost: Vec<u32>,
-    hint: Vec<u32>,
+/// Prefix sums of `counts`: `start[i]..start[i + 1]` is item `i`'s range.
+fn starts(counts: &[u32]) -> Vec<u32> {
+    let mut start = Vec::with_capacity(counts.len() + 1);
+    let mut total = 0u32;
+    start.push(0);
+    for &count in counts {
+        total += count;
+        start.push(total);
+    }
+    start
+}
+
+/// `(key, value)` items grouped by key into a flat list (items of one key in input order):
+/// returns the start of each key's range and the values.
+fn group_by_key(
+    keys: usize,
+    items: impl Iterator<Item = (u32, (u32, u32))> + Clone,
+) -> (Vec<u32>, Vec<(u32, u32)>) {
+    let mut counts = vec![0u32; keys];
+    for (key, _) in items.clone() {
+        counts[key as usize] += 1;
+    }
+    let start = starts(&counts);
+    let mut next: Vec<u32> = start[..keys].to_vec();
+    let mut list = vec![(0u32, 0u32); start[keys] as usize];
+    for (key, value) in items {
+        list[next[key as usize] as usize] = value;
+        next[key as usize] += 1;
+    }
+    (start, list)
 }
 
 impl Prepared {
@@ -237,9 +272,10 @@ impl Prepared {
         &'a self,
         u: usize,
         counted_elsewhere: &'a [usize],
-    ) -> impl Iterator<Item = ((u32, u32), usize)> + 'a {
-        let out = self.out[u].iter().map(move |&(w, b)| ((u as u32, w), b));
-        let inn = self.inn[u]
+    ) -> impl Iterator<Item = ((u32, u32), u32)> + 'a {
+        let out = self.out(u).iter().map(move |&(w, b)| ((u as u32, w), b));
+        let inn = self
+            .inn(u)
             .iter()
             .filter(move |&&(w, _)| !counted_elsewhere.contains(&(w as usize)))
             .map(move |&(w, b)| ((w, u as u32), b));
@@ -250,68 +286,257 @@ impl Prepared {
     fn new(graph: &Graph, labeled: bool, nodes: &mut Interner, edges: &mut Interner) -> Prepared {
         let n = graph.nodes.len();
         let hint_labels: Vec<u32> = graph.nodes.iter().map(|node| nodes.id(&node.label)).collect();
-        let cost_labels = if labeled { hint_labels.clone() } else { vec![0; n] };
-        // Bundles in first-edge order: each pair's position in `order`, then its labels.
-        let mut position_of: HashMap<(u32, u32), usize> =
+        // Bundles in first-edge order: each pair's bundle index, then every edge's bundle.
+        let mut position_of: HashMap<(u32, u32), u32> =
             HashMap::with_capacity_and_hasher(graph.edges.len(), Default::default());
-        let mut order: Vec<PendingBundle> = Vec::new();
+        let mut pair_of: Vec<(u32, u32)> = Vec::new();
+        let mut edge_bundles: Vec<(u32, u32)> = Vec::with_capacity(graph.edges.len());
         for edge in &graph.edges {
             if edge.source >= n || edge.target >= n {
                 continue;
             }
             let key = (edge.source as u32, edge.target as u32);
             let hint = edges.id(&edge.label);
-            let position = *position_of.entry(key).or_insert_with(|| {
-                order.push(PendingBundle { pair: key, cost: Vec::new(), hint: Vec::new() });
-                order.len() - 1
+            let bundle = *position_of.entry(key).or_insert_with(|| {
+                pair_of.push(key);
+                pair_of.len() as u32 - 1
             });
-            let entry = &mut order[position];
-            entry.cost.push(if labeled { hint } else { 0 });
-            entry.hint.push(hint);
+            edge_bundles.push((bundle, hint));
         }
-        let mut prepared = Prepared {
+        Prepared::build(n, labeled, hint_labels, pair_of, &edge_bundles)
+    }
+
+    /// The FSM's metrics graph as [`Graph::of_fsm`] then [`Prepared::new`] would prepare it
+    /// (the same label ids, in the same first-appearance order), without building label
+    /// strings: a node label is its state kind and action (entities and skills compared by
+    /// name, as the strings would be), an edge label the set of its transition kinds.
+    fn of_fsm(fsm: &Fsm, labeled: bool, labels: &mut FsmLabels) -> Prepared {
+        let n = fsm.states.len();
+        let hint_labels: Vec<u32> = fsm.states.iter().map(|state| labels.state(&state.kind)).collect();
+        // One edge per distinct (source, target) pair in first-transition order, its label the
+        // set of its transition kinds. `slot[target]` is the pair's bundle when
+        // `slot_source[target]` is the current source: transitions are grouped by source, so
+        // this finds repeated pairs without hashing (a hash map handles any other order).
+        let mut pair_of: Vec<(u32, u32)> = Vec::with_capacity(fsm.transitions.len());
+        let mut masks: Vec<u8> = Vec::with_capacity(fsm.transitions.len());
+        let grouped = fsm.transitions.windows(2).all(|w| w[0].source <= w[1].source);
+        let mut slot = vec![0u32; n];
+        let mut slot_source = vec![u32::MAX; n];
+        let mut position_of: HashMap<(u32, u32), u32> = HashMap::default();
+        for transition in &fsm.transitions {
+            let (source, target) = (transition.source.0, transition.target.0);
+            if source as usize >= n || target as usize >= n {
+                // `Graph::of_fsm` keeps the edge but `Prepared::new` drops it: so do we.
+                continue;
+            }
+            let existing = if grouped {
+                (slot_source[target as usize] == source).then(|| slot[target as usize])
+            } else {
+                position_of.get(&(source, target)).copied()
+            };
+            let bundle = match existing {
+                Some(bundle) => bundle,
+                None => {
+                    let bundle = pair_of.len() as u32;
+                    pair_of.push((source, target));
+                    masks.push(0);
+                    if grouped {
+                        slot[target as usize] = bundle;
+                        slot_source[target as usize] = source;
+                    } else {
+                        position_of.insert((source, target), bundle);
+                    }
+                    bundle
+                }
+            };
+            masks[bundle as usize] |= 1 << FsmLabels::label_kind_bit(transition.trigger.label_kind());
+        }
+        let edge_bundles: Vec<(u32, u32)> =
+            masks.iter().enumerate().map(|(b, &mask)| (b as u32, labels.edge(mask))).collect();
+        Prepared::build(n, labeled, hint_labels, pair_of, &edge_bundles)
+    }
+
+    /// Assemble the flat arrays from bundles (`pair_of`, in first-edge order) and every edge's
+    /// (bundle, hint label), in edge order.
+    fn build(
+        n: usize,
+        labeled: bool,
+        hint_labels: Vec<u32>,
+        pair_of: Vec<(u32, u32)>,
+        edge_bundles: &[(u32, u32)],
+    ) -> Prepared {
+        let bundles = pair_of.len();
+        let mut counts = vec![0u32; bundles];
+        for &(bundle, _) in edge_bundles {
+            counts[bundle as usize] += 1;
+        }
+        let bundle_start = starts(&counts);
+        let mut next: Vec<u32> = bundle_start[..bundles].to_vec();
+        let mut hint_flat = vec![0u32; edge_bundles.len()];
+        for &(bundle, hint) in edge_bundles {
+            hint_flat[next[bundle as usize] as usize] = hint;
+            next[bundle as usize] += 1;
+        }
+        for b in 0..bundles {
+            let range = bundle_start[b] as usize..bundle_start[b + 1] as usize;
+            if range.len() > 1 {
+                hint_flat[range].sort_unstable();
+            }
+        }
+        let cost_flat = if labeled { hint_flat.clone() } else { vec![0; hint_flat.len()] };
+        let cost_labels = if labeled { hint_labels.clone() } else { vec![0; n] };
+        let mut loops = vec![None; n];
+        for (b, &(s, t)) in pair_of.iter().enumerate() {
+            if s == t {
+                loops[s as usize] = Some(b as u32);
+            }
+        }
+        let non_loops = || pair_of.iter().enumerate().filter(|(_, (s, t))| s != t);
+        let (out_start, out_list) = group_by_key(n, non_loops().map(|(b, &(s, t))| (s, (t, b as u32))));
+        let (inn_start, inn_list) = group_by_key(n, non_loops().map(|(b, &(s, t))| (t, (s, b as u32))));
+        let (lookup_start, mut lookup_list) =
+            group_by_key(n, pair_of.iter().enumerate().map(|(b, &(s, t))| (s, (t, b as u32))));
+        for u in 0..n {
+            let range = lookup_start[u] as usize..lookup_start[u + 1] as usize;
+            if range.len() > 1 {
+                lookup_list[range].sort_unstable();
+            }
+        }
+        Prepared {
             n,
             cost_labels,
             hint_labels,
-            pairs: HashMap::with_capacity_and_hasher(order.len(), Default::default()),
-            bundles: Vec::with_capacity(order.len()),
-            hint_bundles: Vec::with_capacity(order.len()),
-            out: vec![Vec::new(); n],
-            inn: vec![Vec::new(); n],
-            loops: vec![None; n],
-            edge_count: 0,
-        };
-        for PendingBundle { pair: key, mut cost, mut hint } in order {
-            cost.sort_unstable();
-            hint.sort_unstable();
-            prepared.edge_count += cost.len() as u64;
-            let index = prepared.bundles.len();
-            prepared.bundles.push(cost);
-            prepared.hint_bundles.push(hint);
-            prepared.pairs.insert(key, index);
-            let (s, t) = key;
-            if s == t {
-                prepared.loops[s as usize] = Some(index);
-            } else {
-                prepared.out[s as usize].push((t, index));
-                prepared.inn[t as usize].push((s, index));
-            }
+            pair_of,
+            bundle_start,
+            cost_flat,
+            hint_flat,
+            out_start,
+            out_list,
+            inn_start,
+            inn_list,
+            lookup_start,
+            lookup_list,
+            loops,
         }
-        prepared
+    }
+
+    fn out(&self, u: usize) -> &[(u32, u32)] {
+        &self.out_list[self.out_start[u] as usize..self.out_start[u + 1] as usize]
+    }
+
+    fn inn(&self, u: usize) -> &[(u32, u32)] {
+        &self.inn_list[self.inn_start[u] as usize..self.inn_start[u + 1] as usize]
+    }
+
+    /// Bundle `b`'s sorted cost labels.
+    fn labels(&self, b: u32) -> &[u32] {
+        &self.cost_flat[self.bundle_start[b as usize] as usize..self.bundle_start[b as usize + 1] as usize]
+    }
+
+    /// Bundle `b`'s sorted hint labels.
+    fn hints(&self, b: u32) -> &[u32] {
+        &self.hint_flat[self.bundle_start[b as usize] as usize..self.bundle_start[b as usize + 1] as usize]
+    }
+
+    fn bundle_len(&self, b: u32) -> u64 {
+        u64::from(self.bundle_start[b as usize + 1] - self.bundle_start[b as usize])
+    }
+
+    fn bundles(&self) -> impl Iterator<Item = ((u32, u32), u32)> + '_ {
+        self.pair_of.iter().enumerate().map(|(b, &pair)| (pair, b as u32))
+    }
+
+    /// The bundle of the ordered pair (source, target), if any.
+    fn find(&self, source: u32, target: u32) -> Option<u32> {
+        let s = source as usize;
+        if s >= self.n {
+            return None;
+        }
+        let list = &self.lookup_list[self.lookup_start[s] as usize..self.lookup_start[s + 1] as usize];
+        list.binary_search_by_key(&target, |&(t, _)| t).ok().map(|i| list[i].1)
+    }
+
+    fn has_pair(&self, source: u32, target: u32) -> bool {
+        self.find(source, target).is_some()
     }
 
     fn bundle(&self, source: u32, target: u32) -> &[u32] {
-        match self.pairs.get(&(source, target)) {
-            Some(&index) => &self.bundles[index],
+        match self.find(source, target) {
+            Some(b) => self.labels(b),
             None => &[],
         }
     }
 
     fn loop_bundle(&self, node: usize) -> &[u32] {
         match self.loops[node] {
-            Some(index) => &self.bundles[index],
+            Some(b) => self.labels(b),
             None => &[],
         }
+    }
+}
+
+/// The label ids [`Prepared::of_fsm`] gives states and edges: the ids [`Interner`] would give
+/// their label strings, in the same first-appearance order (shared by the two graphs).
+struct FsmLabels<'m> {
+    /// A state's label is its kind and its action's name (or the kind alone): the name's key
+    /// tagged with the kind.
+    keys: NameKeys<'m>,
+    nodes: LocalMap<NameKey, u32>,
+    node_count: u32,
+    /// Edge label id of each set of transition kinds (`u32::MAX`: not seen yet).
+    edge_ids: [u32; 1 << FsmLabels::KINDS.len()],
+    edge_count: u32,
+}
+
+impl<'m> FsmLabels<'m> {
+    /// Transition kinds (see [`crate::fsm::Trigger::label_kind`]): a set of them is a bit mask.
+    const KINDS: [&'static str; 6] = ["done", "failure", "preempt", "running", "select", "success"];
+
+    fn new(keys: NameKeys<'m>) -> FsmLabels<'m> {
+        FsmLabels {
+            keys,
+            nodes: LocalMap::default(),
+            node_count: 0,
+            edge_ids: [u32::MAX; 1 << FsmLabels::KINDS.len()],
+            edge_count: 0,
+        }
+    }
+
+    fn label_kind_bit(kind: &str) -> u32 {
+        FsmLabels::KINDS.iter().position(|&k| k == kind).unwrap_or(0) as u32
+    }
+
+    fn edge(&mut self, mask: u8) -> u32 {
+        let slot = &mut self.edge_ids[mask as usize];
+        if *slot == u32::MAX {
+            *slot = self.edge_count;
+            self.edge_count += 1;
+        }
+        *slot
+    }
+
+    fn state(&mut self, kind: &StateKind) -> u32 {
+        let tag = match kind {
+            StateKind::Step { .. } => 0u8,
+            StateKind::Alternative { .. } => 1,
+            StateKind::Connected { .. } => 2,
+            StateKind::Selector => 3,
+            StateKind::Success => 4,
+        };
+        let key = match kind.action() {
+            Some(action) => self.keys.action(action),
+            None if matches!(kind, StateKind::Selector) => self.keys.word(Word::SelectorLabel),
+            None => self.keys.word(Word::SuccessLabel),
+        }
+        .tagged(tag);
+        let bucket = key.first_arg();
+        if let Some(&mut id) = self.nodes.get_mut(bucket, &key) {
+            return id;
+        }
+        let id = self.node_count;
+        self.nodes.insert_new(bucket, key, id);
+        self.node_count += 1;
+        id
     }
 }
 
@@ -386,20 +611,20 @@ fn mapping_cost_prepared(g1: &Prepared, g2: &Prepared, mapping: &[Option<u32>]) 
         }
     }
     cost += inverse.iter().filter(|p| p.is_none()).count() as u64;
-    for (&(a, b), &index) in &g1.pairs {
-        let bundle = &g1.bundles[index];
+    for ((a, b), index) in g1.bundles() {
+        let bundle = g1.labels(index);
         match (mapping[a as usize], mapping[b as usize]) {
             (Some(c), Some(d)) => cost += bundle_cost(bundle, g2.bundle(c, d)),
             _ => cost += bundle.len() as u64,
         }
     }
-    for (&(c, d), &index) in &g2.pairs {
+    for ((c, d), index) in g2.bundles() {
         let preimage_has_pair = match (inverse[c as usize], inverse[d as usize]) {
-            (Some(a), Some(b)) => g1.pairs.contains_key(&(a, b)),
+            (Some(a), Some(b)) => g1.has_pair(a, b),
             _ => false,
         };
         if !preimage_has_pair {
-            cost += g2.bundles[index].len() as u64;
+            cost += g2.bundle_len(index);
         }
     }
     cost
@@ -546,6 +771,26 @@ fn multiset_difference(a: &[String], b: &[String]) -> (Vec<String>, Vec<String>)
 // ---------------------------------------------------------------------------------------------
 // Lower bounds.
 
+/// Sort degrees from largest to smallest: by counting when they are small next to their number
+/// (linear; a 40k-state FSM's degrees are mostly 3 or 4), else by comparison.
+fn sort_descending(values: &mut [u64]) {
+    let max = values.iter().copied().max().unwrap_or(0);
+    if max > 4 * values.len() as u64 + 64 {
+        values.sort_unstable_by(|x, y| y.cmp(x));
+        return;
+    }
+    let mut counts = vec![0usize; max as usize + 1];
+    for &value in values.iter() {
+        counts[value as usize] += 1;
+    }
+    let mut slots = values.iter_mut();
+    for (value, &count) in counts.iter().enumerate().rev() {
+        for slot in slots.by_ref().take(count) {
+            *slot = value as u64;
+        }
+    }
+}
+
 /// Bounds that need no mapping: node label multisets plus the larger of the edge label
 /// multiset bound and the degree bound (sorted loop, out- and in-degree vectors, half each).
 fn multiset_lower_bound(g1: &Prepared, g2: &Prepared) -> u64 {
@@ -555,15 +800,15 @@ fn multiset_lower_bound(g1: &Prepared, g2: &Prepared) -> u64 {
     l2.sort_unstable();
     let node_bound = (g1.n.max(g2.n) as u64) - common_count(&l1, &l2);
 
-    let mut e1: Vec<u32> = g1.bundles.iter().flatten().copied().collect();
-    let mut e2: Vec<u32> = g2.bundles.iter().flatten().copied().collect();
+    let mut e1: Vec<u32> = g1.cost_flat.clone();
+    let mut e2: Vec<u32> = g2.cost_flat.clone();
     e1.sort_unstable();
     e2.sort_unstable();
     let edge_label_bound = (e1.len().max(e2.len()) as u64) - common_count(&e1, &e2);
 
     let sorted_l1 = |mut a: Vec<u64>, mut b: Vec<u64>| -> u64 {
-        a.sort_unstable_by(|x, y| y.cmp(x));
-        b.sort_unstable_by(|x, y| y.cmp(x));
+        sort_descending(&mut a);
+        sort_descending(&mut b);
         (0..a.len().max(b.len()))
             .map(|i| a.get(i).copied().unwrap_or(0).abs_diff(b.get(i).copied().unwrap_or(0)))
             .sum()
@@ -572,8 +817,8 @@ fn multiset_lower_bound(g1: &Prepared, g2: &Prepared) -> u64 {
         (0..g.n)
             .map(|u| match dir {
                 0 => g.loop_bundle(u).len() as u64,
-                1 => g.out[u].iter().map(|&(_, b)| g.bundles[b].len() as u64).sum(),
-                _ => g.inn[u].iter().map(|&(_, b)| g.bundles[b].len() as u64).sum(),
+                1 => g.out(u).iter().map(|&(_, b)| g.bundle_len(b)).sum(),
+                _ => g.inn(u).iter().map(|&(_, b)| g.bundle_len(b)).sum(),
             })
             .collect()
     };
@@ -679,7 +924,7 @@ fn assignment_delta(g1: &Prepared, g2: &Prepared, partial: &Partial, u: usize, t
         Some(v) => bundle_cost(g1.loop_bundle(u), g2.loop_bundle(v as usize)),
         None => g1.loop_bundle(u).len() as u64,
     };
-    for (neighbours, outgoing) in [(&g1.out[u], true), (&g1.inn[u], false)] {
+    for (neighbours, outgoing) in [(g1.out(u), true), (g1.inn(u), false)] {
         for &(a, bundle) in neighbours {
             let Some(image) = partial.map1[a as usize] else { continue };
             let other = match (target, image) {
@@ -692,20 +937,17 @@ fn assignment_delta(g1: &Prepared, g2: &Prepared, partial: &Partial, u: usize, t
                 }
                 _ => &[],
             };
-            cost += bundle_cost(&g1.bundles[bundle], other);
+            cost += bundle_cost(g1.labels(bundle), other);
         }
     }
     if let Some(v) = target {
-        for (neighbours, outgoing) in [(&g2.out[v as usize], true), (&g2.inn[v as usize], false)] {
+        for (neighbours, outgoing) in [(g2.out(v as usize), true), (g2.inn(v as usize), false)] {
             for &(w, bundle) in neighbours {
                 let Some(a) = partial.inverse[w as usize] else { continue };
-                let has_counterpart = if outgoing {
-                    g1.pairs.contains_key(&(u as u32, a))
-                } else {
-                    g1.pairs.contains_key(&(a, u as u32))
-                };
+                let has_counterpart =
+                    if outgoing { g1.has_pair(u as u32, a) } else { g1.has_pair(a, u as u32) };
                 if !has_counterpart {
-                    cost += g2.bundles[bundle].len() as u64;
+                    cost += g2.bundle_len(bundle);
                 }
             }
         }
@@ -717,12 +959,12 @@ fn assignment_delta(g1: &Prepared, g2: &Prepared, partial: &Partial, u: usize, t
 /// its self-loop, its edges to matched nodes and (counted once, from the source) to unmatched.
 fn insertion_cost(g2: &Prepared, partial: &Partial, v: usize) -> u64 {
     let mut cost = 1 + g2.loop_bundle(v).len() as u64;
-    for &(_, bundle) in &g2.out[v] {
-        cost += g2.bundles[bundle].len() as u64;
+    for &(_, bundle) in g2.out(v) {
+        cost += g2.bundle_len(bundle);
     }
-    for &(w, bundle) in &g2.inn[v] {
+    for &(w, bundle) in g2.inn(v) {
         if partial.inverse[w as usize].is_some() {
-            cost += g2.bundles[bundle].len() as u64;
+            cost += g2.bundle_len(bundle);
         }
     }
     cost
@@ -756,13 +998,13 @@ fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) -> Assignme
     // Each remaining node's bundles to other remaining nodes, out and in: sizes and labels.
     type Local = (Vec<u64>, Vec<u32>);
     let local = |g: &Prepared, node: usize, remaining: &[bool], outgoing: bool| -> Local {
-        let list = if outgoing { &g.out[node] } else { &g.inn[node] };
+        let list = if outgoing { g.out(node) } else { g.inn(node) };
         let mut sizes = Vec::new();
         let mut labels = Vec::new();
         for &(other, bundle) in list {
             if remaining[other as usize] {
-                sizes.push(g.bundles[bundle].len() as u64);
-                labels.extend_from_slice(&g.bundles[bundle]);
+                sizes.push(g.bundle_len(bundle));
+                labels.extend_from_slice(g.labels(bundle));
             }
         }
         (sizes, labels)
@@ -805,10 +1047,10 @@ fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) -> Assignme
     for (j, &v) in columns.iter().enumerate() {
         // Inserting v: the node, its loop, edges to images of assigned nodes, half of the rest.
         let mut exact = 1 + g2.loop_bundle(v).len() as u64;
-        for (list, _) in [(&g2.out[v], true), (&g2.inn[v], false)] {
+        for (list, _) in [(g2.out(v), true), (g2.inn(v), false)] {
             for &(w, bundle) in list {
                 if partial.inverse[w as usize].is_some() {
-                    exact += g2.bundles[bundle].len() as u64;
+                    exact += g2.bundle_len(bundle);
                 }
             }
         }
@@ -840,17 +1082,13 @@ fn structural_mapping(g1: &Prepared, g2: &Prepared, rounds: usize) -> Vec<Option
                 .map(|u| {
                     let mut signature = vec![previous[u]];
                     // Borrowed label slices sort exactly like the owned vectors would.
-                    let mut out: Vec<(u32, &[u32])> = g.out[u]
-                        .iter()
-                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].as_slice()))
-                        .collect();
-                    let mut inn: Vec<(u32, &[u32])> = g.inn[u]
-                        .iter()
-                        .map(|&(w, b)| (previous[w as usize], g.hint_bundles[b].as_slice()))
-                        .collect();
+                    let mut out: Vec<(u32, &[u32])> =
+                        g.out(u).iter().map(|&(w, b)| (previous[w as usize], g.hints(b))).collect();
+                    let mut inn: Vec<(u32, &[u32])> =
+                        g.inn(u).iter().map(|&(w, b)| (previous[w as usize], g.hints(b))).collect();
                     out.sort_unstable();
                     inn.sort_unstable();
-                    let loop_labels: &[u32] = g.loops[u].map_or(&[], |b| g.hint_bundles[b].as_slice());
+                    let loop_labels: &[u32] = g.loops[u].map_or(&[], |b| g.hints(b));
                     signature.push(u32::MAX);
                     signature.extend_from_slice(loop_labels);
                     for (marker, list) in [(u32::MAX - 1, out), (u32::MAX - 2, inn)] {
@@ -875,25 +1113,38 @@ fn structural_mapping(g1: &Prepared, g2: &Prepared, rounds: usize) -> Vec<Option
     let mut assigned1 = vec![false; g1.n];
     let mut assigned2 = vec![false; g2.n];
     for level in (0..colours1.len()).rev() {
-        let mut by_colour: HashMap<u32, Vec<usize>> = HashMap::default();
+        let (level1, level2) = (&colours1[level], &colours2[level]);
+        // Colours are dense ids: the unassigned g2 nodes of each colour, in index order, as
+        // ranges of one vector, and a cursor per colour.
+        let colours = level1.iter().chain(level2).max().map_or(0, |&c| c as usize + 1);
+        let mut counts = vec![0u32; colours];
         for v in 0..g2.n {
             if !assigned2[v] {
-                by_colour.entry(colours2[level][v]).or_default().push(v);
+                counts[level2[v] as usize] += 1;
             }
         }
-        let mut cursor: HashMap<u32, usize> = HashMap::default();
+        let start = starts(&counts);
+        let mut cursor: Vec<u32> = start[..colours].to_vec();
+        let mut candidates = vec![0u32; start[colours] as usize];
+        for v in 0..g2.n {
+            if !assigned2[v] {
+                let colour = level2[v] as usize;
+                candidates[cursor[colour] as usize] = v as u32;
+                cursor[colour] += 1;
+            }
+        }
+        cursor.copy_from_slice(&start[..colours]);
         for u in 0..g1.n {
             if assigned1[u] {
                 continue;
             }
-            let colour = colours1[level][u];
-            let Some(candidates) = by_colour.get(&colour) else { continue };
-            let position = cursor.entry(colour).or_insert(0);
-            if let Some(&v) = candidates.get(*position) {
-                *position += 1;
-                mapping[u] = Some(v as u32);
+            let colour = level1[u] as usize;
+            if cursor[colour] < start[colour + 1] {
+                let v = candidates[cursor[colour] as usize];
+                cursor[colour] += 1;
+                mapping[u] = Some(v);
                 assigned1[u] = true;
-                assigned2[v] = true;
+                assigned2[v as usize] = true;
             }
         }
     }
@@ -928,8 +1179,8 @@ fn affected_cost(
         };
         for (key, bundle) in g1.incident_pairs(u, moved) {
             cost += match (mapping[key.0 as usize], mapping[key.1 as usize]) {
-                (Some(c), Some(d)) => bundle_cost(&g1.bundles[bundle], g2.bundle(c, d)),
-                _ => g1.bundles[bundle].len() as u64,
+                (Some(c), Some(d)) => bundle_cost(g1.labels(bundle), g2.bundle(c, d)),
+                _ => g1.bundle_len(bundle),
             };
         }
     }
@@ -939,11 +1190,11 @@ fn affected_cost(
         }
         for (key, bundle) in g2.incident_pairs(v, touched) {
             let covered = match (inverse[key.0 as usize], inverse[key.1 as usize]) {
-                (Some(a), Some(b)) => g1.pairs.contains_key(&(a, b)),
+                (Some(a), Some(b)) => g1.has_pair(a, b),
                 _ => false,
             };
             if !covered {
-                cost += g2.bundles[bundle].len() as u64;
+                cost += g2.bundle_len(bundle);
             }
         }
     }
@@ -969,9 +1220,9 @@ fn costly_nodes(
             }
         }
     }
-    for (&(a, b), &index) in &g1.pairs {
+    for ((a, b), index) in g1.bundles() {
         let cost = match (mapping[a as usize], mapping[b as usize]) {
-            (Some(c), Some(d)) => bundle_cost(&g1.bundles[index], g2.bundle(c, d)),
+            (Some(c), Some(d)) => bundle_cost(g1.labels(index), g2.bundle(c, d)),
             _ => 1,
         };
         if cost > 0 {
@@ -979,10 +1230,10 @@ fn costly_nodes(
             costly[b as usize] = true;
         }
     }
-    for &(c, d) in g2.pairs.keys() {
+    for ((c, d), _) in g2.bundles() {
         let (pc, pd) = (inverse[c as usize], inverse[d as usize]);
         let covered = match (pc, pd) {
-            (Some(a), Some(b)) => g1.pairs.contains_key(&(a, b)),
+            (Some(a), Some(b)) => g1.has_pair(a, b),
             _ => false,
         };
         if !covered {
@@ -1201,14 +1452,32 @@ pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
     let mut edges = Interner { ids: HashMap::default() };
     let p1 = Prepared::new(g1, options.labeled, &mut nodes, &mut edges);
     let p2 = Prepared::new(g2, options.labeled, &mut nodes, &mut edges);
+    ged_prepared(&p1, &p2, options)
+}
 
-    let mut lower = multiset_lower_bound(&p1, &p2);
+/// `ged(&Graph::of_fsm(g1, model), &Graph::of_fsm(g2, model), options)`, the same result,
+/// without building the label strings (the effort metric compares two 40k-state FSMs).
+/// Both FSMs must be lowered from one model.
+pub fn fsm_ged(g1: &Fsm, g2: &Fsm, model: &Model, options: GedOptions) -> GedResult {
+    fsm_ged_with_keys(g1, g2, NameKeys::new(model), options)
+}
+
+/// [`fsm_ged`] with name classes computed once for several lowerings.
+pub(crate) fn fsm_ged_with_keys(g1: &Fsm, g2: &Fsm, keys: NameKeys, options: GedOptions) -> GedResult {
+    let mut labels = FsmLabels::new(keys);
+    let p1 = Prepared::of_fsm(g1, options.labeled, &mut labels);
+    let p2 = Prepared::of_fsm(g2, options.labeled, &mut labels);
+    ged_prepared(&p1, &p2, options)
+}
+
+fn ged_prepared(p1: &Prepared, p2: &Prepared, options: GedOptions) -> GedResult {
+    let mut lower = multiset_lower_bound(p1, p2);
     // Pairing by label is enough when labels are unique; refine by structure only if not.
-    let mut mapping = structural_mapping(&p1, &p2, 0);
-    let mut upper = mapping_cost_prepared(&p1, &p2, &mapping);
+    let mut mapping = structural_mapping(p1, p2, 0);
+    let mut upper = mapping_cost_prepared(p1, p2, &mapping);
     if lower < upper {
-        let refined = structural_mapping(&p1, &p2, 3);
-        let cost = mapping_cost_prepared(&p1, &p2, &refined);
+        let refined = structural_mapping(p1, p2, 3);
+        let cost = mapping_cost_prepared(p1, p2, &refined);
         if cost < upper {
             upper = cost;
             mapping = refined;
@@ -1218,24 +1487,24 @@ pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
     let mut expansions = 0;
 
     if lower < upper && total_nodes <= ASSIGNMENT_LIMIT {
-        let root = assignment_bound(&p1, &p2, &Partial::new(p1.n, p2.n));
+        let root = assignment_bound(p1, p2, &Partial::new(p1.n, p2.n));
         expansions += 1;
         lower = lower.max((root.doubled.max(0) as u64).div_ceil(2));
         let assigned: Vec<Option<u32>> = root.suggestion.clone();
-        let cost = mapping_cost_prepared(&p1, &p2, &assigned);
+        let cost = mapping_cost_prepared(p1, p2, &assigned);
         if cost < upper {
             upper = cost;
             mapping = assigned;
         }
     }
     if lower < upper {
-        local_search(&p1, &p2, &mut mapping, &mut upper, 200_000);
-        debug_assert_eq!(upper, mapping_cost_prepared(&p1, &p2, &mapping));
+        local_search(p1, p2, &mut mapping, &mut upper, 200_000);
+        debug_assert_eq!(upper, mapping_cost_prepared(p1, p2, &mapping));
     }
     if lower < upper && total_nodes <= SEARCH_LIMIT && options.budget > 0 {
         let mut search = Search {
-            g1: &p1,
-            g2: &p2,
+            g1: p1,
+            g2: p2,
             best_cost: upper,
             best_mapping: mapping.clone(),
             expansions: 0,

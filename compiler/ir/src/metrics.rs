@@ -11,10 +11,12 @@ use serde::Serialize;
 
 use crate::bt::Bt;
 use crate::fsm::{Fsm, StateId};
-use crate::ged::{edit_script, ged, GedBounds, GedOptions, Graph};
+use crate::ged::{edit_script, fsm_ged_with_keys, ged, GedBounds, GedOptions, Graph};
 use crate::hfsm::Hfsm;
+use crate::lower::names::{NameClasses, NameKeys};
 use crate::lower::{
-    lower_fsm, lower_fsm_with_plan, lower_hfsm, lower_seq_fsm, lower_seq_fsm_with_plan, nominal_plan,
+    lower_fsm, lower_fsm_with_keys, lower_hfsm, lower_hfsm_with_keys, lower_seq_fsm, lower_seq_fsm_with_keys,
+    nominal_plan,
 };
 use crate::model::Model;
 use crate::HashSet;
@@ -92,6 +94,22 @@ pub fn bt_metrics(bt: &Bt) -> Metrics {
 pub fn fsm_metrics(fsm: &Fsm) -> Metrics {
     // The counts of `Fsm::graph` without building it (its per-edge label sets are the cost):
     // one vertex per state, one edge per distinct (source, target) pair.
+    let grouped = fsm.transitions.windows(2).all(|w| w[0].source <= w[1].source);
+    let in_range = |id: StateId| id.index() < fsm.states.len();
+    if grouped && fsm.transitions.iter().all(|t| in_range(t.source) && in_range(t.target)) {
+        // Transitions grouped by source (as lowering stores them): a pair repeats only within
+        // its source's group, so a per-target "last source seen" finds repeats without hashing.
+        let mut last_source = vec![u32::MAX; fsm.states.len()];
+        let mut edges = 0u64;
+        for transition in &fsm.transitions {
+            let seen = &mut last_source[transition.target.index()];
+            if *seen != transition.source.0 {
+                *seen = transition.source.0;
+                edges += 1;
+            }
+        }
+        return Metrics::of_state_graph(fsm.states.len() as u64, edges);
+    }
     let mut pairs: HashSet<(StateId, StateId)> =
         HashSet::with_capacity_and_hasher(fsm.transitions.len(), Default::default());
     for transition in &fsm.transitions {
@@ -111,16 +129,21 @@ pub struct CompiledTargets {
     pub fsm: Fsm,
     pub seq_fsm: Fsm,
     pub hfsm: Hfsm,
+    /// The model's name classes, computed once for every lowering and the effort's GED.
+    classes: NameClasses,
 }
 
 impl CompiledTargets {
     pub fn new(bt: &Bt, model: &Model) -> CompiledTargets {
         // Both FSMs start from the same nominal plan: simulate once.
         let plan = nominal_plan(bt, model);
+        let classes = NameClasses::of(model);
+        let keys = || NameKeys::with_classes(&classes);
         CompiledTargets {
-            fsm: lower_fsm_with_plan(bt, model, plan.clone()),
-            seq_fsm: lower_seq_fsm_with_plan(bt, model, plan),
-            hfsm: lower_hfsm(bt, model),
+            fsm: lower_fsm_with_keys(bt, model, plan.clone(), keys()),
+            seq_fsm: lower_seq_fsm_with_keys(bt, model, plan, keys()),
+            hfsm: lower_hfsm_with_keys(bt, model, keys()),
+            classes,
         }
     }
 }
@@ -156,13 +179,11 @@ impl TaskMetrics {
     }
 }
 
-/// Metrics of every target and the effort, from targets already lowered.
-pub fn task_metrics_of(bt: &Bt, model: &Model, targets: &CompiledTargets) -> TaskMetrics {
-    let effort = ged(
-        &Graph::of_fsm(&targets.seq_fsm, model),
-        &Graph::of_fsm(&targets.fsm, model),
-        GedOptions::unlabeled(),
-    );
+/// Metrics of every target and the effort, from targets already lowered from `bt` and `model`
+/// (the targets keep the model's name classes, which the effort's GED compares labels by).
+pub fn task_metrics_of(bt: &Bt, _model: &Model, targets: &CompiledTargets) -> TaskMetrics {
+    let keys = NameKeys::with_classes(&targets.classes);
+    let effort = fsm_ged_with_keys(&targets.seq_fsm, &targets.fsm, keys, GedOptions::unlabeled());
     TaskMetrics {
         bt: bt_metrics(bt),
         fsm: fsm_metrics(&targets.fsm),

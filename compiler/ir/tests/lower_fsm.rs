@@ -12,6 +12,10 @@ use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm, nominal_plan, tick
 use policyc_ir::model::GoalKind;
 use policyc_syntax::Span;
 
+/// The `policyc` binary's allocator, so the timing probes measure what users run.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The baseline BT of SPEC §3.1, node by node in pre-order:
 /// Fallback(Cond ObjectAt(cube,delivery), Sequence(Fallback(Cond InHand(cube),
 /// Sequence(Fallback(Cond RobotAt(cube), Action MoveTo(cube)), Action Pick(cube))),
@@ -460,5 +464,138 @@ fn metrics_scaling_probe() {
             solve / goals as u32,
             r.bounds
         );
+    }
+}
+
+/// The benchmark's body at one size (`POLICYC_PROBE_GOALS`, default 1000), phase by phase, run
+/// `POLICYC_PROBE_RUNS` times (default 3): for comparing sizes under valgrind or `perf`.
+#[test]
+#[ignore = "timing probe; run with --release -- --ignored --nocapture"]
+fn single_size_probe() {
+    use policyc_ir::ged::{fsm_ged, GedOptions};
+    use policyc_ir::lower::lower_fsm_with_plan;
+    use policyc_ir::metrics::{fsm_metrics, hfsm_metrics};
+    let env =
+        |name: &str, default: usize| std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default);
+    let goals = env("POLICYC_PROBE_GOALS", 1000);
+    let case = common::many_goals_case(goals, false);
+    // The fastest of the runs, per phase: robust against other work on the machine.
+    let mut best: Vec<(&'static str, std::time::Duration)> = Vec::new();
+    for _ in 0..env("POLICYC_PROBE_RUNS", 3) {
+        let mut times = Vec::new();
+        let mut t = std::time::Instant::now();
+        let mut lap = |name: &'static str| {
+            times.push((name, t.elapsed()));
+            t = std::time::Instant::now();
+        };
+        let plan = nominal_plan(&case.bt, &case.model);
+        lap("plan");
+        let fsm = lower_fsm_with_plan(&case.bt, &case.model, plan);
+        lap("fsm");
+        let seq = lower_seq_fsm(&case.bt, &case.model);
+        lap("seq (with plan)");
+        let hfsm = lower_hfsm(&case.bt, &case.model);
+        lap("hfsm");
+        let counts = (fsm_metrics(&fsm), fsm_metrics(&seq), hfsm_metrics(&hfsm));
+        lap("counts");
+        let effort = fsm_ged(&seq, &fsm, &case.model, GedOptions::unlabeled());
+        lap("effort");
+        drop((fsm, seq, hfsm));
+        lap("drop");
+        assert_eq!((effort.bounds.ged, counts.0.edges), (12 * goals as u64 + 3, 16 * goals as u64 + 2));
+        if best.is_empty() {
+            best = times;
+        } else {
+            for (slot, (_, time)) in best.iter_mut().zip(times) {
+                slot.1 = slot.1.min(time);
+            }
+        }
+    }
+    let total: std::time::Duration = best.iter().map(|(_, d)| *d).sum();
+    let per_goal = |d: std::time::Duration| d.as_nanos() as f64 / goals as f64;
+    let phases: Vec<String> = best.iter().map(|(name, d)| format!("{name} {:.0}", per_goal(*d))).collect();
+    eprintln!(
+        "{goals} goals, fastest run per phase, ns/goal: total {:.0}: {}",
+        per_goal(total),
+        phases.join(", ")
+    );
+}
+
+/// The effort's GED on FSMs directly equals the GED of their string graphs (the same bounds,
+/// mapping and search, labeled and unlabeled) and the metrics count the metrics graph's edges,
+/// also with transitions not grouped by source.
+#[test]
+fn fsm_ged_and_counts_equal_those_of_the_fsm_graphs() {
+    use policyc_ir::ged::{fsm_ged, ged, GedOptions, Graph};
+    let mut cases: Vec<common::Case> =
+        [Step::Baseline, Step::Tuck, Step::SafeMove, Step::Dock, Step::Recharge, Step::RechargeDock]
+            .into_iter()
+            .map(fetch_case)
+            .collect();
+    cases.push(five_cubes_case(3, true));
+    cases.push(five_cubes_case(5, false));
+    cases.push(common::many_goals_case(40, true));
+    for case in &cases {
+        let fsm = lower_fsm(&case.bt, &case.model);
+        let seq = lower_seq_fsm(&case.bt, &case.model);
+        let mut shuffled = fsm.clone();
+        shuffled.transitions.reverse();
+        // One compilation shares name classes between its lowerings: the same targets.
+        let targets = policyc_ir::metrics::CompiledTargets::new(&case.bt, &case.model);
+        assert_eq!(format!("{:?}", targets.fsm), format!("{fsm:?}"), "{}", case.name);
+        assert_eq!(format!("{:?}", targets.seq_fsm), format!("{seq:?}"), "{}", case.name);
+        let hfsm = lower_hfsm(&case.bt, &case.model);
+        assert_eq!(format!("{:?}", targets.hfsm), format!("{hfsm:?}"), "{}", case.name);
+        let metrics = policyc_ir::metrics::task_metrics_of(&case.bt, &case.model, &targets);
+        let effort = ged(
+            &Graph::of_fsm(&seq, &case.model),
+            &Graph::of_fsm(&fsm, &case.model),
+            GedOptions::unlabeled(),
+        );
+        assert_eq!((metrics.effort, metrics.effort_exact), (effort.bounds.ged, effort.bounds.exact));
+        for machine in [&fsm, &seq, &shuffled] {
+            let metrics = policyc_ir::metrics::fsm_metrics(machine);
+            assert_eq!(metrics.edges, machine.graph().edge_count() as u64, "{}", case.name);
+        }
+        for (a, b) in [(&seq, &fsm), (&fsm, &seq), (&fsm, &fsm), (&seq, &shuffled), (&shuffled, &fsm)] {
+            for options in
+                [GedOptions::unlabeled(), GedOptions::labeled(), GedOptions { labeled: true, budget: 3 }]
+            {
+                let expected = ged(&Graph::of_fsm(a, &case.model), &Graph::of_fsm(b, &case.model), options);
+                assert_eq!(fsm_ged(a, b, &case.model, options), expected, "{} {options:?}", case.name);
+            }
+        }
+    }
+}
+
+/// Every outcome edge of the flattened HFSM goes where the parent's wiring sends that outcome:
+/// the next sibling it enters, else the parent (the root's to its outcome vertex).
+#[test]
+fn flat_hfsm_edges_follow_the_wiring() {
+    use policyc_ir::hfsm::{FlatEdgeKind, FlatVertex, Hfsm, WireTarget};
+    let cases = [fetch_case(Step::RechargeDock), five_cubes_case(4, true), common::many_goals_case(30, true)];
+    for case in &cases {
+        let hfsm: Hfsm = lower_hfsm(&case.bt, &case.model);
+        let graph = &hfsm.flat.graph;
+        let mut outcome_edges = 0;
+        for edge in graph.edge_indices() {
+            let FlatEdgeKind::Outcome(outcome) = graph[edge].kind else { continue };
+            let Some((source, target)) = graph.edge_endpoints(edge) else { continue };
+            let FlatVertex::Container(id) = graph[source] else { panic!("edge from an outcome vertex") };
+            let expected = match hfsm.container(id).parent {
+                None => FlatVertex::RootOutcome(outcome),
+                Some(parent) => {
+                    let siblings = &hfsm.container(parent).children;
+                    let position = siblings.iter().position(|&c| c == id).expect("a child of its parent");
+                    match hfsm.container(parent).maybe_wire(position, outcome) {
+                        Some(WireTarget::Child(next)) => FlatVertex::Container(siblings[next]),
+                        _ => FlatVertex::Container(parent),
+                    }
+                }
+            };
+            assert_eq!(graph[target], expected, "{}: {:?} {outcome:?}", case.name, id);
+            outcome_edges += 1;
+        }
+        assert!(outcome_edges > hfsm.containers.len(), "{}", case.name);
     }
 }

@@ -5,7 +5,7 @@
 //! states come from the subtrees of `always` goals, alternatives from second and later
 //! achievers of a Fallback.
 
-use crate::{HashMap, HashSet};
+use crate::HashMap;
 
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{
@@ -14,6 +14,7 @@ use crate::fsm::{
 };
 use crate::model::{GoalKind, GroundAction, Model};
 
+use super::names::{NameKeys, NameUses, Word};
 use super::reach::ReachFormulas;
 use super::simulate::nominal_plan;
 
@@ -42,28 +43,38 @@ struct StateTable<'a> {
     bt: &'a Bt,
     model: &'a Model,
     states: Vec<State>,
-    name_counts: HashMap<String, usize>,
+    /// Uses of each base name so far, keyed without building the name twice.
+    name_uses: NameUses,
+    keys: NameKeys<'a>,
 }
 
 impl<'a> StateTable<'a> {
+    /// A table for at most `capacity` states (reserved up front: they are large).
+    fn new(bt: &'a Bt, model: &'a Model, keys: NameKeys<'a>, capacity: usize) -> StateTable<'a> {
+        StateTable {
+            bt,
+            model,
+            states: Vec::with_capacity(capacity),
+            name_uses: NameUses::with_capacity(capacity),
+            keys,
+        }
+    }
+
     fn add(&mut self, kind: StateKind, bt_node: NodeId) -> StateId {
-        let base = match kind.action() {
-            Some(action) => self.model.action_name(action),
-            None => match kind {
-                StateKind::Selector => "SELECTOR".to_string(),
-                _ => "SUCCESS".to_string(),
-            },
-        };
-        // Look up before inserting so the common first use of a name is not cloned twice.
-        let name = match self.name_counts.get_mut(&base) {
-            Some(count) => {
-                *count += 1;
-                format!("{base}#{count}")
-            }
+        let (base, key) = match kind.action() {
+            Some(action) => (self.model.action_name(action), self.keys.action(action)),
             None => {
-                self.name_counts.insert(base.clone(), 1);
-                base
+                let (word, text) = if kind == StateKind::Selector {
+                    (Word::SelectorName, "SELECTOR")
+                } else {
+                    (Word::SuccessName, "SUCCESS")
+                };
+                (text.to_string(), self.keys.word(word))
             }
+        };
+        let name = match self.name_uses.record(key) {
+            Some(count) => format!("{base}#{count}"),
+            None => base,
         };
         let span = self.bt.nodes.get(bt_node.index()).map(|n| n.span).unwrap_or_default();
         self.states.push(State { name, kind, bt_node, span });
@@ -78,10 +89,12 @@ fn alternatives_by_primary(bt: &Bt) -> HashMap<NodeId, Vec<NodeId>> {
         if node.kind != NodeKind::Fallback {
             continue;
         }
-        let achievers: Vec<NodeId> = node.children.iter().filter_map(|&c| body_action(bt, c)).collect();
-        if let Some((&primary, rest)) = achievers.split_first() {
+        // Most Fallbacks have one achiever: collecting the rest allocates only when there are any.
+        let mut achievers = node.children.iter().filter_map(|&c| body_action(bt, c));
+        if let Some(primary) = achievers.next() {
+            let rest: Vec<NodeId> = achievers.collect();
             if !rest.is_empty() {
-                out.insert(primary, rest.to_vec());
+                out.insert(primary, rest);
             }
         }
     }
@@ -122,9 +135,15 @@ pub fn lower_fsm(bt: &Bt, model: &Model) -> Fsm {
 
 /// [`lower_fsm`] with a nominal plan computed elsewhere (tests corrupt or inspect it).
 pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
+    lower_fsm_with_keys(bt, model, plan, NameKeys::new(model))
+}
+
+/// [`lower_fsm_with_plan`] with name classes computed once for several lowerings.
+pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, keys: NameKeys) -> Fsm {
     let reach = ReachFormulas::of_bt(bt);
     let alternatives = alternatives_by_primary(bt);
-    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::default() };
+    // Steps, a few alternatives, recovery and connected states, SELECTOR and SUCCESS.
+    let mut table = StateTable::new(bt, model, keys, plan.steps.len() + plan.steps.len() / 4 + 16);
     if bt.is_empty() {
         let guards = Guards::new();
         let selector = table.add(StateKind::Selector, NodeId(0));
@@ -166,18 +185,22 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
     // plan, or a pre-condition made true as a side effect). Without them the SELECTOR could not
     // resume where the BT would; with a complete plan there are none.
     let recovery_from = steps.len();
-    let in_plan: HashSet<NodeId> = plan.steps.iter().copied().collect();
-    let in_always: HashSet<NodeId> = bt
-        .goals
-        .iter()
-        .filter(|g| g.kind == GoalKind::Always)
-        .flat_map(|g| bt.descendants(g.subtree))
-        .collect();
-    let alternative_nodes: HashSet<NodeId> = alternatives.values().flatten().copied().collect();
+    // BT nodes that already have a state (or are run by connected states): one flag per node.
+    let mut covered = vec![false; bt.len()];
+    let mut cover = |node: NodeId| {
+        if let Some(flag) = covered.get_mut(node.index()) {
+            *flag = true;
+        }
+    };
+    plan.steps.iter().copied().for_each(&mut cover);
+    for goal in bt.goals.iter().filter(|g| g.kind == GoalKind::Always) {
+        bt.descendants(goal.subtree).into_iter().for_each(&mut cover);
+    }
+    alternatives.values().flatten().copied().for_each(&mut cover);
     for (index, node) in bt.nodes.iter().enumerate() {
         let id = NodeId(index as u32);
         let NodeKind::Action(action) = &node.kind else { continue };
-        if in_plan.contains(&id) || in_always.contains(&id) || alternative_nodes.contains(&id) {
+        if covered[index] {
             continue;
         }
         if !maybe_satisfiable(&reach.guards, reach.reach_of(id)) {
@@ -229,7 +252,12 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
             _ => None,
         }
     };
-    let mut transitions: Vec<Transition> = Vec::new();
+    // Every runner (a pending state or one of its alternatives) has its preemptions and three
+    // outcome transitions; the SELECTOR its preemptions, Running, Done and one per step.
+    let runner_count: usize =
+        pending.iter().map(|entry| 1 + alternative_chain.get(&entry.id).map_or(0, Vec::len)).sum();
+    let mut transitions: Vec<Transition> =
+        Vec::with_capacity((runner_count + 1) * (connected.len() + 3) + steps.len());
     let preemptions_from = |source: StateId, transitions: &mut Vec<Transition>| {
         let own = state_priority(source);
         for &(target, priority) in &connected {
@@ -258,14 +286,14 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
     };
     for entry in &pending {
         let chain = alternative_chain.get(&entry.id).map(Vec::as_slice).unwrap_or(&[]);
-        let mut runners = vec![entry.id];
-        runners.extend_from_slice(chain);
-        for (i, &runner) in runners.iter().enumerate() {
+        // The state, then its alternatives: each one's Failure runs the next.
+        let runners = std::iter::once(entry.id).chain(chain.iter().copied());
+        let next_runners = chain.iter().copied().map(Some).chain(std::iter::once(None));
+        for (runner, next) in runners.zip(next_runners) {
             preemptions_from(runner, &mut transitions);
             transitions.push(outcome(runner, runner, Outcome::Running));
             transitions.push(outcome(runner, entry.on_success, Outcome::Success));
-            let on_failure = runners.get(i + 1).copied().unwrap_or(selector);
-            transitions.push(outcome(runner, on_failure, Outcome::Failure));
+            transitions.push(outcome(runner, next.unwrap_or(selector), Outcome::Failure));
         }
     }
     preemptions_from(selector, &mut transitions);
@@ -287,8 +315,11 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
             span: states[step.index()].span,
         });
     }
-    // Group by source, keeping each source's check order (a stable sort).
-    transitions.sort_by_key(|t| t.source);
+    // Group by source, keeping each source's check order (a stable sort). They are built in
+    // source order already (states are numbered in the order their transitions are added).
+    if !transitions.is_sorted_by_key(|t| t.source) {
+        transitions.sort_by_key(|t| t.source);
+    }
 
     Fsm {
         task: bt.task.clone(),
@@ -311,8 +342,13 @@ pub fn lower_seq_fsm(bt: &Bt, model: &Model) -> Fsm {
 /// [`lower_seq_fsm`] with a nominal plan computed elsewhere (the metrics lower both FSMs from
 /// one simulation).
 pub(crate) fn lower_seq_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
-    let mut table = StateTable { bt, model, states: Vec::new(), name_counts: HashMap::default() };
-    let mut steps = Vec::new();
+    lower_seq_fsm_with_keys(bt, model, plan, NameKeys::new(model))
+}
+
+/// [`lower_seq_fsm_with_plan`] with name classes computed once for several lowerings.
+pub(crate) fn lower_seq_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, keys: NameKeys) -> Fsm {
+    let mut table = StateTable::new(bt, model, keys, plan.steps.len() + 1);
+    let mut steps = Vec::with_capacity(plan.steps.len());
     for (index, &node) in plan.steps.iter().enumerate() {
         let Some(action) = action_of(bt, node) else { continue };
         steps.push(table.add(StateKind::Step { action: action.clone(), index }, node));
@@ -320,7 +356,7 @@ pub(crate) fn lower_seq_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan)
     let root = if bt.is_empty() { NodeId(0) } else { Bt::ROOT };
     let success = table.add(StateKind::Success, root);
     let states = table.states;
-    let mut transitions = Vec::new();
+    let mut transitions = Vec::with_capacity(steps.len());
     for (i, &step) in steps.iter().enumerate() {
         let state = &states[step.index()];
         transitions.push(Transition {

@@ -1,8 +1,6 @@
 //! BT → HFSM (SPEC §3.4): one container per BT node, wired as the BT semantics say, and the
 //! flattened multigraph the paper counts.
 
-use crate::HashMap;
-
 use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::bt::{Bt, NodeId, NodeKind};
@@ -11,6 +9,8 @@ use crate::hfsm::{
     WireTarget,
 };
 use crate::model::Model;
+
+use super::names::{NameKeys, NameUses};
 
 /// Where the outcome of child `position` of a container of `kind` with `len` children leads:
 /// a Sequence continues on Success, a Fallback on Failure; anything else (and the last child's
@@ -27,11 +27,33 @@ fn wire_target(kind: &ContainerKind, position: usize, len: usize, outcome: Outco
     }
 }
 
-/// Lower a BT to the HFSM.
+/// Lower a BT to the HFSM: containers and, in the same pass over the tree, the flattened graph
+/// (the paper's graph view, SPEC §3.4 graph convention).
 pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
-    let mut containers: Vec<Container> = Vec::with_capacity(bt.len());
-    let mut name_counts: HashMap<String, usize> =
-        HashMap::with_capacity_and_hasher(bt.len(), Default::default());
+    lower_hfsm_with_keys(bt, model, NameKeys::new(model))
+}
+
+/// [`lower_hfsm`] with name classes computed once for several lowerings.
+pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -> Hfsm {
+    let n = bt.len();
+    let mut containers: Vec<Container> = Vec::with_capacity(n);
+    // Uses of each leaf name so far, keyed without building the name twice.
+    let mut name_uses = NameUses::with_capacity(n);
+    // Vertices first: container `i` is vertex `i`, then the root's three outcomes. At most one
+    // entry edge and three outcome edges per container.
+    let mut graph: DiGraph<FlatVertex, FlatEdge> = DiGraph::with_capacity(n + Outcome::ALL.len(), 4 * n);
+    for i in 0..n {
+        graph.add_node(FlatVertex::Container(ContainerId(i as u32)));
+    }
+    let root_outcomes: Vec<NodeIndex> =
+        Outcome::ALL.iter().map(|&o| graph.add_node(FlatVertex::RootOutcome(o))).collect();
+    // Position of each node among its siblings (a root can have thousands of children).
+    let mut position_in_parent = vec![0usize; n];
+    for node in &bt.nodes {
+        for (position, child) in node.children.iter().enumerate() {
+            position_in_parent[child.index()] = position;
+        }
+    }
     for (index, node) in bt.nodes.iter().enumerate() {
         let kind = match &node.kind {
             NodeKind::Sequence => ContainerKind::Sequence,
@@ -39,26 +61,21 @@ pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
             NodeKind::Condition(atom) => ContainerKind::Condition(atom.clone()),
             NodeKind::Action(action) => ContainerKind::Action(action.clone()),
         };
-        let name = match &kind {
-            ContainerKind::Sequence | ContainerKind::Fallback => format!("{}#{index}", kind.kind_name()),
-            ContainerKind::Condition(atom) => model.atom_name(atom),
-            ContainerKind::Action(action) => model.action_name(action),
+        let (name, key) = match &kind {
+            ContainerKind::Sequence | ContainerKind::Fallback => {
+                (format!("{}#{index}", kind.kind_name()), None)
+            }
+            ContainerKind::Condition(atom) => (model.atom_name(atom), Some(keys.atom(atom))),
+            ContainerKind::Action(action) => (model.action_name(action), Some(keys.action(action))),
         };
         // Only leaves are counted: a control's name carries its unique index, and a leaf's never
-        // contains `#` (names are identifiers), so the two never collide. Look up before
-        // inserting so a name seen for the first time is cloned once, not twice.
-        let repeated = kind.is_leaf()
-            && match name_counts.get_mut(&name) {
-                Some(count) => {
-                    *count += 1;
-                    true
-                }
-                None => {
-                    name_counts.insert(name.clone(), 1);
-                    false
-                }
-            };
-        let name = if repeated { format!("{name}#{index}") } else { name };
+        // contains `#` (names are identifiers), so the two never collide.
+        let repeated = key.is_some_and(|key| name_uses.record(key).is_some());
+        let mut name = name;
+        if repeated {
+            use std::fmt::Write;
+            let _ = write!(name, "#{index}");
+        }
         let mut wiring = Vec::with_capacity(if kind.is_leaf() { 0 } else { 3 * node.children.len() });
         if !kind.is_leaf() {
             for (position, child) in node.children.iter().enumerate() {
@@ -73,6 +90,33 @@ pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
                 }
             }
         }
+        // Flattened edges: entry into the first child, then one per outcome, to where the
+        // parent's wiring sends it (the next sibling it enters, else the parent itself).
+        let vertex = NodeIndex::new(index);
+        let edge = |kind| FlatEdge { kind, bt_node: NodeId(index as u32), span: node.span };
+        if let Some(first) = node.children.first() {
+            graph.add_edge(vertex, NodeIndex::new(first.index()), edge(FlatEdgeKind::Entry));
+        }
+        for &outcome in kind.outcomes() {
+            let target = match node.parent {
+                None => root_outcomes[Outcome::ALL.iter().position(|&o| o == outcome).unwrap_or(0)],
+                Some(parent) => {
+                    let parent_node = bt.node(parent);
+                    let continue_on = match parent_node.kind {
+                        NodeKind::Sequence => Some(Outcome::Success),
+                        NodeKind::Fallback => Some(Outcome::Failure),
+                        // A leaf has no wiring (a malformed tree could give one children).
+                        _ => None,
+                    };
+                    let next = position_in_parent[index] + 1;
+                    match parent_node.children.get(next) {
+                        Some(sibling) if continue_on == Some(outcome) => NodeIndex::new(sibling.index()),
+                        _ => NodeIndex::new(parent.index()),
+                    }
+                }
+            };
+            graph.add_edge(vertex, target, edge(FlatEdgeKind::Outcome(outcome)));
+        }
         containers.push(Container {
             name,
             kind,
@@ -83,45 +127,5 @@ pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
             span: node.span,
         });
     }
-    let flat = flatten(&containers);
-    Hfsm { task: bt.task.clone(), containers, flat }
-}
-
-/// The paper's graph view (SPEC §3.4 graph convention).
-fn flatten(containers: &[Container]) -> FlatHfsm {
-    // At most one entry edge and three outcome edges per container.
-    let mut graph: DiGraph<FlatVertex, FlatEdge> =
-        DiGraph::with_capacity(containers.len() + Outcome::ALL.len(), 4 * containers.len());
-    let vertices: Vec<NodeIndex> =
-        (0..containers.len()).map(|i| graph.add_node(FlatVertex::Container(ContainerId(i as u32)))).collect();
-    let root_outcomes: Vec<NodeIndex> =
-        Outcome::ALL.iter().map(|&o| graph.add_node(FlatVertex::RootOutcome(o))).collect();
-    // Position of each container among its siblings (a root can have thousands of children).
-    let mut position_in_parent = vec![0usize; containers.len()];
-    for container in containers {
-        for (position, child) in container.children.iter().enumerate() {
-            position_in_parent[child.index()] = position;
-        }
-    }
-    for (index, container) in containers.iter().enumerate() {
-        let edge = |kind| FlatEdge { kind, bt_node: container.bt_node, span: container.span };
-        if let Some(first) = container.children.first() {
-            graph.add_edge(vertices[index], vertices[first.index()], edge(FlatEdgeKind::Entry));
-        }
-        for &outcome in container.kind.outcomes() {
-            let target = match container.parent {
-                None => root_outcomes[Outcome::ALL.iter().position(|&o| o == outcome).unwrap_or(0)],
-                Some(parent) => {
-                    let parent_container = &containers[parent.index()];
-                    let position = position_in_parent[index];
-                    match parent_container.maybe_wire(position, outcome) {
-                        Some(WireTarget::Child(next)) => vertices[parent_container.children[next].index()],
-                        _ => vertices[parent.index()],
-                    }
-                }
-            };
-            graph.add_edge(vertices[index], target, edge(FlatEdgeKind::Outcome(outcome)));
-        }
-    }
-    FlatHfsm { graph }
+    Hfsm { task: bt.task.clone(), containers, flat: FlatHfsm { graph } }
 }

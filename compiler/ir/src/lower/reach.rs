@@ -20,7 +20,8 @@ pub struct ReachFormulas {
 impl ReachFormulas {
     pub fn of_bt(bt: &Bt) -> ReachFormulas {
         let n = bt.len();
-        let mut guards = Guards::new();
+        // About one formula per node (shared prefixes): reserved up front.
+        let mut guards = Guards::with_capacity(n + n / 4);
         let mut success = vec![Guards::FALSE; n];
         let mut failure = vec![Guards::FALSE; n];
         // Children come after their parent in pre-order, so a reverse walk is a post-order.

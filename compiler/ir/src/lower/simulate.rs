@@ -7,26 +7,62 @@
 
 use std::collections::BTreeSet;
 
-use crate::{HashMap, HashSet};
+use crate::HashSet;
 
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{NominalPlan, Outcome, PlanEnd};
 use crate::model::{GoalKind, GroundAtom, Model, PatternArg};
 
+use super::names::LocalMap;
+
 /// The ground conditions a BT reads, densely numbered in pre-order of first appearance.
 #[derive(Clone, Debug, Default)]
 pub struct AtomTable {
     pub atoms: Vec<GroundAtom>,
-    index: HashMap<GroundAtom, usize>,
+    /// Atom → its index, bucketed by the atom's first entity (see [`LocalMap`]).
+    index: LocalMap<AtomKey, usize>,
+    /// The atom of each BT node `of_bt` read (`NO_ATOM` for other nodes), so the ticker need
+    /// not look the atoms up again.
+    of_node: Vec<u32>,
+}
+
+const NO_ATOM: u32 = u32::MAX;
+
+/// An atom as a map key: inline for up to two arguments, so comparing keys reads no heap.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+enum AtomKey {
+    Short { condition: u32, arity: u8, args: u64 },
+    Long(GroundAtom),
+}
+
+impl AtomKey {
+    fn of(atom: &GroundAtom) -> AtomKey {
+        if atom.args.len() <= 2 {
+            let args = atom.args.iter().fold(0u64, |packed, e| packed << 32 | u64::from(e.0));
+            AtomKey::Short { condition: atom.condition.0, arity: atom.args.len() as u8, args }
+        } else {
+            AtomKey::Long(atom.clone())
+        }
+    }
+}
+
+/// The [`LocalMap`] bucket of an atom: its first entity.
+fn atom_bucket(atom: &GroundAtom) -> Option<u32> {
+    atom.args.first().map(|e| e.0)
 }
 
 impl AtomTable {
     /// Every Condition atom of the BT and every goal atom.
     pub fn of_bt(bt: &Bt) -> AtomTable {
         let mut table = AtomTable::default();
-        for node in &bt.nodes {
+        // At most one atom per node (reserving costs no pass over a tree that may not fit in
+        // the cache, and untouched reserved memory costs nothing).
+        table.atoms.reserve(bt.len() / 2);
+        table.index.reserve(bt.len() / 2);
+        table.of_node = vec![NO_ATOM; bt.len()];
+        for (index, node) in bt.nodes.iter().enumerate() {
             if let NodeKind::Condition(atom) = &node.kind {
-                table.insert(atom);
+                table.of_node[index] = table.insert(atom) as u32;
             }
         }
         for goal in &bt.goals {
@@ -36,16 +72,17 @@ impl AtomTable {
     }
 
     fn insert(&mut self, atom: &GroundAtom) -> usize {
-        if let Some(&i) = self.index.get(atom) {
+        let (bucket, key) = (atom_bucket(atom), AtomKey::of(atom));
+        if let Some(&i) = self.index.get(bucket, &key) {
             return i;
         }
         self.atoms.push(atom.clone());
-        self.index.insert(atom.clone(), self.atoms.len() - 1);
+        self.index.insert_new(bucket, key, self.atoms.len() - 1);
         self.atoms.len() - 1
     }
 
     pub fn maybe_index(&self, atom: &GroundAtom) -> Option<usize> {
-        self.index.get(atom).copied()
+        self.index.get(atom_bucket(atom), &AtomKey::of(atom)).copied()
     }
 
     pub fn len(&self) -> usize {
@@ -110,12 +147,34 @@ pub fn tick_memoryless(bt: &Bt, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> T
 }
 
 /// The cached result of one node in the [`IncrementalTicker`].
+/// Packed into 12 bytes (an `Option` of it too): the cache has an entry per BT node.
 #[derive(Clone, Copy, Debug)]
 struct CachedResult {
-    result: TickResult,
+    /// The ticked Action node, or `NO_ACTION`.
+    action: u32,
     /// For a control node: the position of the child that decided its status (the number of
     /// children when every child continued).
-    stop: usize,
+    stop: u32,
+    outcome: Outcome,
+}
+
+const NO_ACTION: u32 = u32::MAX;
+
+impl CachedResult {
+    fn new(result: TickResult, stop: usize) -> CachedResult {
+        CachedResult {
+            action: result.action.map_or(NO_ACTION, |node| node.0),
+            stop: stop as u32,
+            outcome: result.outcome,
+        }
+    }
+
+    fn result(self) -> TickResult {
+        TickResult {
+            outcome: self.outcome,
+            action: (self.action != NO_ACTION).then_some(NodeId(self.action)),
+        }
+    }
 }
 
 /// Re-ticks a BT after a few conditions change, re-evaluating only the affected subtrees.
@@ -126,11 +185,14 @@ struct CachedResult {
 /// child (its position is after the parent's deciding child) or that is already dirty.
 pub struct IncrementalTicker<'a> {
     bt: &'a Bt,
-    atom_of_node: Vec<Option<usize>>,
+    /// The atom index of each Condition node (`NO_ATOM`: none).
+    atom_of_node: Vec<u32>,
     position_in_parent: Vec<usize>,
     cache: Vec<Option<CachedResult>>,
     dirty: Vec<bool>,
-    dirty_children: Vec<BTreeSet<usize>>,
+    /// Per control node: the positions of its children that changed since it last looked, a
+    /// sorted set (a vector keeps its capacity between ticks; a tree set allocates per insert).
+    dirty_children: Vec<Vec<u32>>,
     /// Condition nodes whose cached status reads each atom (each subscribed at most once).
     watchers: Vec<Vec<NodeId>>,
     watching: Vec<bool>,
@@ -145,12 +207,17 @@ impl<'a> IncrementalTicker<'a> {
                 position_in_parent[child.index()] = position;
             }
         }
+        // The table remembers the atom of each node it read; a table of another tree is looked up.
         let atom_of_node = bt
             .nodes
             .iter()
-            .map(|node| match &node.kind {
-                NodeKind::Condition(atom) => atoms.maybe_index(atom),
-                _ => None,
+            .enumerate()
+            .map(|(index, node)| match &node.kind {
+                NodeKind::Condition(atom) => match atoms.of_node.get(index) {
+                    Some(&known) if atoms.atoms.get(known as usize) == Some(atom) => known,
+                    _ => atoms.maybe_index(atom).map_or(NO_ATOM, |a| a as u32),
+                },
+                _ => NO_ATOM,
             })
             .collect();
         IncrementalTicker {
@@ -159,7 +226,7 @@ impl<'a> IncrementalTicker<'a> {
             position_in_parent,
             cache: vec![None; n],
             dirty: vec![true; n],
-            dirty_children: vec![BTreeSet::new(); n],
+            dirty_children: vec![Vec::new(); n],
             watchers: vec![Vec::new(); atoms.len()],
             watching: vec![false; n],
         }
@@ -170,7 +237,7 @@ impl<'a> IncrementalTicker<'a> {
         if self.bt.is_empty() {
             return TickResult { outcome: Outcome::Failure, action: None };
         }
-        self.evaluate(Bt::ROOT, values, 0).result
+        self.evaluate(Bt::ROOT, values, 0).result()
     }
 
     /// Atom `atom` changed value: invalidate what read it.
@@ -178,11 +245,15 @@ impl<'a> IncrementalTicker<'a> {
         let Some(watchers) = self.watchers.get_mut(atom) else {
             return;
         };
-        let watchers = std::mem::take(watchers);
-        for node in watchers {
+        let mut watchers = std::mem::take(watchers);
+        for &node in &watchers {
             self.watching[node.index()] = false;
             self.mark_dirty(node);
         }
+        // Marking subscribes nothing: hand the emptied vector back, so re-subscribing on the
+        // next tick reuses its capacity instead of allocating.
+        watchers.clear();
+        self.watchers[atom] = watchers;
     }
 
     fn mark_dirty(&mut self, mut node: NodeId) {
@@ -197,11 +268,14 @@ impl<'a> IncrementalTicker<'a> {
             let position = self.position_in_parent[node.index()];
             // A parent that never reached this child does not depend on it.
             if let Some(cached) = self.cache[parent.index()] {
-                if !self.dirty[parent.index()] && position > cached.stop {
+                if !self.dirty[parent.index()] && position > cached.stop as usize {
                     return;
                 }
             }
-            self.dirty_children[parent.index()].insert(position);
+            let dirty = &mut self.dirty_children[parent.index()];
+            if let Err(at) = dirty.binary_search(&(position as u32)) {
+                dirty.insert(at, position as u32);
+            }
             node = parent;
         }
     }
@@ -217,6 +291,7 @@ impl<'a> IncrementalTicker<'a> {
         let computed = match &node.kind {
             NodeKind::Condition(_) => {
                 let atom = self.atom_of_node[id.index()];
+                let atom = (atom != NO_ATOM).then_some(atom as usize);
                 let holds = atom.and_then(|a| values.get(a).copied()).unwrap_or(false);
                 if let Some(atom) = atom {
                     if !self.watching[id.index()] {
@@ -225,10 +300,10 @@ impl<'a> IncrementalTicker<'a> {
                     }
                 }
                 let outcome = if holds { Outcome::Success } else { Outcome::Failure };
-                CachedResult { result: TickResult { outcome, action: None }, stop: 0 }
+                CachedResult::new(TickResult { outcome, action: None }, 0)
             }
             NodeKind::Action(_) => {
-                CachedResult { result: TickResult { outcome: Outcome::Running, action: Some(id) }, stop: 0 }
+                CachedResult::new(TickResult { outcome: Outcome::Running, action: Some(id) }, 0)
             }
             NodeKind::Sequence | NodeKind::Fallback => {
                 let continue_on =
@@ -237,13 +312,16 @@ impl<'a> IncrementalTicker<'a> {
                 // children it never reached changed, so its status stands.
                 let start = match self.cache[id.index()] {
                     None => Some(0),
-                    Some(previous) => self.dirty_children[id.index()].range(..=previous.stop).next().copied(),
+                    Some(previous) => self.dirty_children[id.index()]
+                        .first()
+                        .map(|&position| position as usize)
+                        .filter(|&position| position <= previous.stop as usize),
                 };
                 match start {
-                    None => self.cache[id.index()].unwrap_or(CachedResult {
-                        result: TickResult { outcome: Outcome::Failure, action: None },
-                        stop: 0,
-                    }),
+                    None => self.cache[id.index()].unwrap_or(CachedResult::new(
+                        TickResult { outcome: Outcome::Failure, action: None },
+                        0,
+                    )),
                     Some(start) => self.evaluate_children(id, start, continue_on, values, depth),
                 }
             }
@@ -264,19 +342,22 @@ impl<'a> IncrementalTicker<'a> {
         let children = &self.bt.node(id).children;
         // Depth is bounded by the planner (no expansion cycles); this guards a malformed tree.
         if depth > 10_000 {
-            return CachedResult { result: TickResult { outcome: Outcome::Failure, action: None }, stop: 0 };
+            return CachedResult::new(TickResult { outcome: Outcome::Failure, action: None }, 0);
         }
         let mut position = start;
         while position < children.len() {
             let child = children[position];
-            self.dirty_children[id.index()].remove(&position);
+            let dirty = &mut self.dirty_children[id.index()];
+            if let Ok(at) = dirty.binary_search(&(position as u32)) {
+                dirty.remove(at);
+            }
             let child_result = self.evaluate(child, values, depth + 1);
-            if child_result.result.outcome != continue_on {
-                return CachedResult { result: child_result.result, stop: position };
+            if child_result.outcome != continue_on {
+                return CachedResult { stop: position as u32, ..child_result };
             }
             position += 1;
         }
-        CachedResult { result: TickResult { outcome: continue_on, action: None }, stop: children.len() }
+        CachedResult::new(TickResult { outcome: continue_on, action: None }, children.len())
     }
 }
 
@@ -289,10 +370,10 @@ pub struct NominalWorld<'a> {
     /// The atoms of `always` goals: forced true throughout.
     always: Vec<usize>,
     /// Atoms currently true, by condition (so exclusivity never scans every atom).
-    true_by_condition: HashMap<u32, BTreeSet<usize>>,
+    true_by_condition: Vec<BTreeSet<usize>>,
     /// Atoms currently true, by condition and first argument (so `del ObjectAt(o, _)` looks only
     /// at the atoms about `o`).
-    true_by_first_arg: HashMap<(u32, u32), BTreeSet<usize>>,
+    true_by_first_arg: LocalMap<(u32, u32), Vec<u32>>,
     /// Zobrist hash of `values`, to detect a repeated world state in constant time per change.
     hash: u128,
 }
@@ -324,8 +405,8 @@ impl<'a> NominalWorld<'a> {
             atoms,
             values: vec![false; atoms.len()],
             always: always.clone(),
-            true_by_condition: HashMap::default(),
-            true_by_first_arg: HashMap::default(),
+            true_by_condition: Vec::new(),
+            true_by_first_arg: LocalMap::default(),
             hash: 0,
         };
         for atom in always {
@@ -345,18 +426,28 @@ impl<'a> NominalWorld<'a> {
         self.values[atom] = value;
         self.hash ^= zobrist_key(atom);
         let condition = self.atoms.atoms[atom].condition.0;
-        let set = self.true_by_condition.entry(condition).or_default();
+        if self.true_by_condition.len() <= condition as usize {
+            self.true_by_condition.resize_with(condition as usize + 1, BTreeSet::new);
+        }
+        let set = &mut self.true_by_condition[condition as usize];
         if value {
             set.insert(atom);
         } else {
             set.remove(&atom);
         }
         if let Some(first) = self.atoms.atoms[atom].args.first() {
-            let set = self.true_by_first_arg.entry((condition, first.0)).or_default();
-            if value {
-                set.insert(atom);
-            } else {
-                set.remove(&atom);
+            // A sorted vector: few atoms share a condition and a first entity.
+            let (bucket, key) = (Some(first.0), (condition, first.0));
+            match self.true_by_first_arg.get_mut(bucket, &key) {
+                Some(list) => match (list.binary_search(&(atom as u32)), value) {
+                    (Err(at), true) => list.insert(at, atom as u32),
+                    (Ok(at), false) => {
+                        list.remove(at);
+                    }
+                    _ => {}
+                },
+                None if value => self.true_by_first_arg.insert_new(bucket, key, vec![atom as u32]),
+                None => {}
             }
         }
         changed.push(atom);
@@ -379,11 +470,18 @@ impl<'a> NominalWorld<'a> {
                 Some(PatternArg::Entity(e)) => Some(*e),
                 _ => None,
             };
-            let candidates = match first {
-                Some(entity) => self.true_by_first_arg.get(&(pattern.condition.0, entity.0)),
-                None => self.true_by_condition.get(&pattern.condition.0),
+            let true_now: Vec<usize> = match first {
+                Some(entity) => self
+                    .true_by_first_arg
+                    .get(Some(entity.0), &(pattern.condition.0, entity.0))
+                    .map(|list| list.iter().map(|&atom| atom as usize).collect())
+                    .unwrap_or_default(),
+                None => self
+                    .true_by_condition
+                    .get(pattern.condition.index())
+                    .map(|set| set.iter().copied().collect())
+                    .unwrap_or_default(),
             };
-            let true_now: Vec<usize> = candidates.map(|s| s.iter().copied().collect()).unwrap_or_default();
             for atom in true_now {
                 let matches =
                     pattern.args.iter().zip(&self.atoms.atoms[atom].args).all(|(arg, entity)| match *arg {
@@ -404,7 +502,7 @@ impl<'a> NominalWorld<'a> {
             if exclusive {
                 let true_now: Vec<usize> = self
                     .true_by_condition
-                    .get(&ground.condition.0)
+                    .get(ground.condition.index())
                     .map(|s| s.iter().copied().collect())
                     .unwrap_or_default();
                 for atom in true_now {
