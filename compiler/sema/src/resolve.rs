@@ -27,7 +27,8 @@ use policyc_syntax::{ast, Diagnostic, FileId, SourceMap, Span};
 use crate::ModuleLoader;
 use names::NameTable;
 
-/// A named thing a source position can refer to.
+/// A named thing a source position can refer to. Indices are `u32` (like spans), so a symbol
+/// is 12 bytes: the index holds one per name of the file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Symbol {
     Type(TypeId),
@@ -35,15 +36,16 @@ pub enum Symbol {
     Condition(ConditionId),
     Skill(SkillId),
     /// Parameter `index` of a skill.
-    SkillParam(SkillId, usize),
+    SkillParam(SkillId, u32),
     /// Parameter `index` of a condition.
-    ConditionParam(ConditionId, usize),
+    ConditionParam(ConditionId, u32),
     /// The `for` variable of goal `goal` (AST index) in task `task` (model index).
     ForVar {
-        task: usize,
-        goal: usize,
+        task: u32,
+        goal: u32,
     },
-    Task(usize),
+    /// Task `index` of the model.
+    Task(u32),
     /// A module named by `use`.
     Module(FileId),
 }

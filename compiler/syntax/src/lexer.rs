@@ -177,93 +177,147 @@ impl Lexed {
 /// Lex a whole file. Never fails: a run of bad characters becomes one error token with one
 /// diagnostic, and lexing goes on after it.
 pub fn lex(file: FileId, text: &str) -> Lexed {
+    let mut stream = TokenStream::new(file, text, true);
     // Real files have one token per 5 to 9 bytes; reserving for one per 4 avoids regrowing
     // (and copying) the vector on big inputs, and pages reserved but never written cost nothing.
     let mut tokens = Vec::with_capacity(text.len() / 4 + 16);
-    let mut trivia = Vec::new();
-    let mut diagnostics = Vec::new();
-    // Byte range of the run of invalid characters not yet reported.
-    let mut bad_run: Option<(usize, usize)> = None;
-    let mut lexer = Token::lexer(text);
-    // Some Windows editors start UTF-8 files with a byte order mark; it is not text.
-    if text.starts_with('\u{FEFF}') {
-        lexer.bump('\u{FEFF}'.len_utf8());
-    }
-    while let Some(result) = lexer.next() {
-        let range = lexer.span();
-        if result == Err(LexError::InvalidCharacter) {
-            // Adjacent bad characters are one problem, not one per character.
-            bad_run = match bad_run {
-                Some((start, end)) if end == range.start => Some((start, range.end)),
-                other => {
-                    flush_bad_run(file, text, other, &mut trivia, &mut diagnostics);
-                    Some((range.start, range.end))
-                }
-            };
-            continue;
+    tokens.extend(stream.by_ref());
+    let (trivia, diagnostics) = stream.finish();
+    Lexed { tokens, trivia, diagnostics }
+}
+
+/// The significant tokens of a file, one at a time, for a parser that never needs them all
+/// at once (the parser reads one item at a time, so its tokens stay in cache on big files).
+/// Invalid characters and unclosed comments are reported as [`lex`] reports them; comments
+/// are kept as trivia only if asked for.
+pub struct TokenStream<'t> {
+    lexer: logos::Lexer<'t, Token>,
+    file: FileId,
+    text: &'t str,
+    /// `Some` when comments and error tokens are kept.
+    trivia: Option<Vec<SpannedToken>>,
+    diagnostics: Vec<Diagnostic>,
+    /// Byte range of the run of invalid characters not yet reported.
+    bad_run: Option<(usize, usize)>,
+    /// Error tokens so far, and the first one past the diagnostic limit.
+    errors: usize,
+    first_unreported: Option<Span>,
+}
+
+impl<'t> TokenStream<'t> {
+    pub fn new(file: FileId, text: &'t str, keep_trivia: bool) -> Self {
+        let mut lexer = Token::lexer(text);
+        // Some Windows editors start UTF-8 files with a byte order mark; it is not text.
+        if text.starts_with('\u{FEFF}') {
+            lexer.bump('\u{FEFF}'.len_utf8());
         }
-        if bad_run.is_some() {
-            flush_bad_run(file, text, bad_run.take(), &mut trivia, &mut diagnostics);
-        }
-        let span = Span::new(file, range.start, range.end);
-        match result {
-            Ok(token) if token.is_trivia() => trivia.push(SpannedToken { token, span }),
-            Ok(token) => tokens.push(SpannedToken { token, span }),
-            Err(_) => {
-                trivia.push(SpannedToken { token: Token::Error, span });
-                if diagnostics.len() >= LEX_DIAGNOSTIC_LIMIT {
-                    continue;
-                }
-                let opening = Span::new(file, range.start, range.start + 2);
-                diagnostics.push(
-                    Diagnostic::new(Code::UnclosedComment, "unclosed block comment", opening)
-                        .with_primary_message("this `/*` has no matching `*/`")
-                        .with_help("close the comment with `*/`"),
-                );
-            }
+        TokenStream {
+            lexer,
+            file,
+            text,
+            trivia: keep_trivia.then(Vec::new),
+            diagnostics: Vec::new(),
+            bad_run: None,
+            errors: 0,
+            first_unreported: None,
         }
     }
-    flush_bad_run(file, text, bad_run, &mut trivia, &mut diagnostics);
-    let reported = diagnostics.len();
-    let errors = trivia.iter().filter(|t| t.token == Token::Error).count();
-    if errors > reported {
-        if let Some(first_unreported) = trivia.iter().filter(|t| t.token == Token::Error).nth(reported) {
-            diagnostics.push(
+
+    /// The trivia (empty unless kept) and the lexical diagnostics, once the stream is done.
+    pub fn finish(mut self) -> (Vec<SpannedToken>, Vec<Diagnostic>) {
+        self.flush_bad_run();
+        if let Some(first_unreported) = self.first_unreported {
+            let reported = self.diagnostics.len();
+            self.diagnostics.push(
                 Diagnostic::new(
                     Code::InvalidCharacter,
-                    format!("{} more invalid characters or unclosed comments not shown", errors - reported),
-                    first_unreported.span,
+                    format!(
+                        "{} more invalid characters or unclosed comments not shown",
+                        self.errors - reported
+                    ),
+                    first_unreported,
                 )
                 .with_help("is this a text file in the policy language?"),
             );
         }
+        (self.trivia.unwrap_or_default(), self.diagnostics)
     }
-    Lexed { tokens, trivia, diagnostics }
+
+    /// Records an error token; `false` when it is past the diagnostic limit (not reported).
+    fn error_token(&mut self, span: Span) -> bool {
+        self.errors += 1;
+        if let Some(trivia) = &mut self.trivia {
+            trivia.push(SpannedToken { token: Token::Error, span });
+        }
+        if self.diagnostics.len() >= LEX_DIAGNOSTIC_LIMIT {
+            self.first_unreported.get_or_insert(span);
+            return false;
+        }
+        true
+    }
+
+    fn flush_bad_run(&mut self) {
+        let Some((start, end)) = self.bad_run.take() else { return };
+        let span = Span::new(self.file, start, end);
+        if self.error_token(span) {
+            self.diagnostics.push(
+                Diagnostic::new(
+                    Code::InvalidCharacter,
+                    invalid_message(self.text.get(start..end).unwrap_or("")),
+                    span,
+                )
+                .with_primary_message("not part of the language")
+                .with_help("names are letters, digits and `_`; the only punctuation is `( ) { } , :`"),
+            );
+        }
+    }
+}
+
+impl Iterator for TokenStream<'_> {
+    type Item = SpannedToken;
+
+    fn next(&mut self) -> Option<SpannedToken> {
+        while let Some(result) = self.lexer.next() {
+            let range = self.lexer.span();
+            if result == Err(LexError::InvalidCharacter) {
+                // Adjacent bad characters are one problem, not one per character.
+                match self.bad_run {
+                    Some((start, end)) if end == range.start => self.bad_run = Some((start, range.end)),
+                    _ => {
+                        self.flush_bad_run();
+                        self.bad_run = Some((range.start, range.end));
+                    }
+                }
+                continue;
+            }
+            self.flush_bad_run();
+            let span = Span::new(self.file, range.start, range.end);
+            match result {
+                Ok(token) if token.is_trivia() => {
+                    if let Some(trivia) = &mut self.trivia {
+                        trivia.push(SpannedToken { token, span });
+                    }
+                }
+                Ok(token) => return Some(SpannedToken { token, span }),
+                Err(_) => {
+                    if self.error_token(span) {
+                        let opening = Span::new(self.file, range.start, range.start + 2);
+                        self.diagnostics.push(
+                            Diagnostic::new(Code::UnclosedComment, "unclosed block comment", opening)
+                                .with_primary_message("this `/*` has no matching `*/`")
+                                .with_help("close the comment with `*/`"),
+                        );
+                    }
+                }
+            }
+        }
+        None
+    }
 }
 
 /// At most this many lexical diagnostics per file, then one that counts the rest: random
 /// bytes would otherwise give a diagnostic per few bytes and use far more memory than the text.
 pub const LEX_DIAGNOSTIC_LIMIT: usize = 1000;
-
-fn flush_bad_run(
-    file: FileId,
-    text: &str,
-    run: Option<(usize, usize)>,
-    trivia: &mut Vec<SpannedToken>,
-    diagnostics: &mut Vec<Diagnostic>,
-) {
-    let Some((start, end)) = run else { return };
-    let span = Span::new(file, start, end);
-    trivia.push(SpannedToken { token: Token::Error, span });
-    if diagnostics.len() >= LEX_DIAGNOSTIC_LIMIT {
-        return;
-    }
-    diagnostics.push(
-        Diagnostic::new(Code::InvalidCharacter, invalid_message(text.get(start..end).unwrap_or("")), span)
-            .with_primary_message("not part of the language")
-            .with_help("names are letters, digits and `_`; the only punctuation is `( ) { } , :`"),
-    );
-}
 
 /// "invalid character `€`", quoting at most a few characters of a long run.
 fn invalid_message(bad: &str) -> String {

@@ -13,7 +13,9 @@ use crate::ast::{
     SkillDecl, TaskDecl, Term, TypeDecl, UseDecl,
 };
 use crate::diagnostic::{sort_diagnostics, Code, Diagnostic};
-use crate::lexer::{lex, Lexed, SpannedToken, Token};
+#[cfg(test)]
+use crate::lexer::lex;
+use crate::lexer::{Lexed, SpannedToken, Token, TokenStream};
 use crate::span::{FileId, Span};
 use chumsky::error::LabelError;
 use chumsky::input::{Input as _, ValueInput};
@@ -149,17 +151,129 @@ pub const SYNTAX_DIAGNOSTIC_LIMIT: usize = 1000;
 ///
 /// The diagnostics include the lexer's (invalid characters, unclosed comments); the tokens
 /// those diagnostics cover are left out of the parse, so they are not reported twice.
+///
+/// Tokens are lexed one item at a time into a small buffer that is reused (see
+/// [`Segments`]), so a big file never has all its tokens in memory at once.
 pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
-    let lexed = lex(file, text);
-    parse_lexed(file, text, &lexed)
+    let mut stream = TokenStream::new(file, text, false);
+    let mut parser = Segments::new(file, text);
+    let mut segment = Vec::with_capacity(64);
+    let mut next = stream.next();
+    while let Some(first) = next {
+        segment.clear();
+        segment.push(first);
+        next = None;
+        for token in stream.by_ref() {
+            if token.token.starts_item() {
+                next = Some(token);
+                break;
+            }
+            segment.push(token);
+        }
+        parser.parse_segment(&segment, next);
+    }
+    let (_, lex_diagnostics) = stream.finish();
+    parser.finish(lex_diagnostics)
 }
 
 /// [`parse`] for a caller that has lexed the text already (the formatter needs the tokens
 /// and comments too). The diagnostics include `lexed.diagnostics`, sorted by position.
 pub fn parse_lexed(file: FileId, text: &str, lexed: &Lexed) -> (ast::File, Vec<Diagnostic>) {
+    let tokens = &lexed.tokens[..];
+    let mut parser = Segments::new(file, text);
+    let mut start = 0;
+    while start < tokens.len() {
+        let end = tokens[start + 1..]
+            .iter()
+            .position(|token| token.token.starts_item())
+            .map_or(tokens.len(), |offset| start + 1 + offset);
+        parser.parse_segment(&tokens[start..end], tokens.get(end).copied());
+        start = end;
+    }
+    parser.finish(lexed.diagnostics.clone())
+}
+
+/// The parse of a file, one segment at a time: a segment is an item keyword and every token
+/// up to the next one (the first segment may start with stray tokens instead).
+///
+/// Parsing segment by segment gives exactly the tree and the errors of one parse of the
+/// whole file (a test checks this against [`parse_whole`]): no item can contain an item
+/// keyword, and every recovery resumes at one. The next segment's keyword stands in for the
+/// end of the input, so an error there still says "found `skill`".
+struct Segments<'t> {
+    file: FileId,
+    text: &'t str,
+    items: Vec<Item>,
+    diagnostics: Vec<Diagnostic>,
+    /// Syntax errors so far, reported or not, and the first one past the limit.
+    errors: usize,
+    first_unreported: Option<Span>,
+}
+
+impl<'t> Segments<'t> {
+    fn new(file: FileId, text: &'t str) -> Self {
+        Segments { file, text, items: Vec::new(), diagnostics: Vec::new(), errors: 0, first_unreported: None }
+    }
+
+    fn parse_segment(&mut self, segment: &[SpannedToken], next: Option<SpannedToken>) {
+        let end_span =
+            next.map_or(Span::new(self.file, self.text.len(), self.text.len()), |token| token.span);
+        let input = segment.map(end_span, |spanned: &SpannedToken| (&spanned.token, &spanned.span));
+        let (items, errors) = item_parser(self.text)
+            .repeated()
+            .collect::<Vec<Item>>()
+            .then_ignore(end())
+            .parse(input)
+            .into_output_errors();
+        self.items.extend(items.unwrap_or_default());
+        for mut error in errors {
+            // chumsky reports the end of the input as an empty span at its end.
+            let at_end = Span::new(self.file, end_span.end as usize, end_span.end as usize);
+            if let Some(next) = next.filter(|_| error.found.is_none() && error.span == at_end) {
+                error.found = Some(next.token);
+                error.span = next.span;
+            }
+            self.errors += 1;
+            if self.diagnostics.len() < SYNTAX_DIAGNOSTIC_LIMIT {
+                self.diagnostics.push(syntax_diagnostic(&error, self.text, segment));
+            } else {
+                self.first_unreported.get_or_insert(error.span);
+            }
+        }
+    }
+
+    fn finish(mut self, lex_diagnostics: Vec<Diagnostic>) -> (ast::File, Vec<Diagnostic>) {
+        if let Some(first_unreported) = self.first_unreported {
+            self.diagnostics.push(
+                Diagnostic::new(
+                    Code::SyntaxError,
+                    format!("{} more syntax errors not shown", self.errors - SYNTAX_DIAGNOSTIC_LIMIT),
+                    first_unreported,
+                )
+                .with_help("is this a text file in the policy language?"),
+            );
+        }
+        let mut diagnostics = lex_diagnostics;
+        diagnostics.append(&mut self.diagnostics);
+        sort_diagnostics(&mut diagnostics);
+        (ast::File { items: self.items }, diagnostics)
+    }
+}
+
+/// The whole file through one chumsky parse: the reference [`Segments`] is tested against.
+#[cfg(test)]
+fn parse_whole(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
+    let lexed = lex(file, text);
     let tokens = &lexed.tokens;
     let mut diagnostics = lexed.diagnostics.clone();
-    let (items, errors) = parse_tokens(file, text, tokens);
+    let end_of_file = Span::new(file, text.len(), text.len());
+    let input = tokens.map(end_of_file, |spanned: &SpannedToken| (&spanned.token, &spanned.span));
+    let (items, errors) = item_parser(text)
+        .repeated()
+        .collect::<Vec<Item>>()
+        .then_ignore(end())
+        .parse(input)
+        .into_output_errors();
     diagnostics.extend(
         errors.iter().take(SYNTAX_DIAGNOSTIC_LIMIT).map(|error| syntax_diagnostic(error, text, tokens)),
     );
@@ -174,26 +288,7 @@ pub fn parse_lexed(file: FileId, text: &str, lexed: &Lexed) -> (ast::File, Vec<D
         );
     }
     sort_diagnostics(&mut diagnostics);
-    (ast::File { items }, diagnostics)
-}
-
-/// Runs the chumsky parser over significant tokens.
-fn parse_tokens<'t>(
-    file: FileId,
-    text: &'t str,
-    tokens: &'t [SpannedToken],
-) -> (Vec<Item>, Vec<SyntaxError>) {
-    let end_of_file = Span::new(file, text.len(), text.len());
-    let input = tokens.map(end_of_file, |spanned: &SpannedToken| (&spanned.token, &spanned.span));
-    let (items, errors) = file_parser(text).parse(input).into_output_errors();
-    (items.unwrap_or_default(), errors)
-}
-
-fn file_parser<'t, I>(text: &'t str) -> impl Parser<'t, I, Vec<Item>, Extra<'t>> + Clone
-where
-    I: ValueInput<'t, Token = Token, Span = Span>,
-{
-    item_parser(text).repeated().collect::<Vec<Item>>().then_ignore(end())
+    (ast::File { items: items.unwrap_or_default() }, diagnostics)
 }
 
 /// Any token that starts an item: where recovery resumes.
@@ -317,7 +412,7 @@ where
         .recover_with(via_parser(skip_broken_part))
         .repeated()
         .collect::<KeptParts<O>>()
-        .map(|parts| parts.0)
+        .map(|parts| exact(parts.0))
         .delimited_by(just(Token::LBrace), close)
 }
 
@@ -379,18 +474,17 @@ fn clause_parser<'t, I>(text: &'t str) -> impl Parser<'t, I, Clause, Extra<'t>> 
 where
     I: ValueInput<'t, Token = Token, Span = Span>,
 {
-    let kind = any().try_map(|token, span| match token {
-        Token::Pre => Ok(ClauseKind::Pre),
-        Token::Post => Ok(ClauseKind::Post),
-        Token::Del => Ok(ClauseKind::Del),
-        found => Err(SyntaxError {
-            span,
-            found: Some(found),
-            expected: ExpectedSet(
-                (1 << Token::Pre as u8) | (1 << Token::Post as u8) | (1 << Token::Del as u8),
-            ),
-            custom: None,
-        }),
+    // One dispatch on the next token instead of three `just`s; at the end of the input (or of
+    // an item's tokens, see `Segments`) it still says which keywords were expected.
+    let kind = custom(|input| {
+        let kind = match input.peek() {
+            Some(Token::Pre) => ClauseKind::Pre,
+            Some(Token::Post) => ClauseKind::Post,
+            Some(Token::Del) => ClauseKind::Del,
+            _ => return Err(unexpected_here(input, &[Token::Pre, Token::Post, Token::Del])),
+        };
+        input.skip();
+        Ok(kind)
     });
     let atoms = comma_list(atom_parser(text));
     let atoms_clause =
@@ -446,7 +540,16 @@ where
         .separated_by(just(Token::Comma))
         .at_least(1)
         .collect::<Vec<O>>()
+        .map(exact)
         .then_ignore(just(Token::Comma).not())
+}
+
+/// `list` without its spare capacity. A collected list starts with room for four, and most
+/// lists in a policy have one or two elements: trimming them makes the tree about half as
+/// big, so a large file's tree stays in cache for the resolver (the spare blocks are reused).
+fn exact<O>(mut list: Vec<O>) -> Vec<O> {
+    list.shrink_to_fit();
+    list
 }
 
 /// An optional part that starts with `start`: once `start` is there the part must follow,
@@ -607,4 +710,100 @@ fn is_keyword(token: Token) -> bool {
             | Token::BlockComment
             | Token::Error
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::sample::select;
+
+    /// Lexemes of the language and near misses, for token soups that break every rule.
+    const LEXEMES: &[&str] = &[
+        "use",
+        "type",
+        "entity",
+        "condition",
+        "skill",
+        "task",
+        "pre",
+        "post",
+        "del",
+        "cost",
+        "goal",
+        "always",
+        "for",
+        "exclusive",
+        "(",
+        ")",
+        "{",
+        "}",
+        ",",
+        ":",
+        "_",
+        "1",
+        "2.5",
+        "99999999999999999999",
+        "a",
+        "B",
+        "moma",
+        "RobotAt",
+        "€",
+        "/* c */",
+        "// c\n",
+        "/*",
+        "\n",
+    ];
+
+    const VALID: &str = "use moma\ntype Crate: Object\nentity c1, c2: Crate\n\
+        condition Sealed(c: Crate) exclusive\n\
+        skill Seal(c: Crate) {\n  pre InHand(c)\n  post Sealed(c)\n  del ObjectAt(c, _)\n  cost 2\n}\n\
+        task T {\n  always Sealed(c1)\n  goal ObjectAt(o, delivery) for o: Object\n}\n";
+
+    fn assert_same(text: &str) {
+        let whole = parse_whole(FileId(0), text);
+        assert_eq!(parse(FileId(0), text), whole, "streaming parse of {text:?}");
+        assert_eq!(parse_lexed(FileId(0), text, &lex(FileId(0), text)), whole, "parse_lexed of {text:?}");
+    }
+
+    #[test]
+    fn segments_equal_the_whole_file_parse_on_known_cases() {
+        for text in [
+            "",
+            VALID,
+            "skill A(x: T\nskill B { pre C }",
+            "skill A { pre X } }\ntask T { goal G }",
+            "junk ( ) task T { goal G",
+            "skill A { pre X\ntask T {",
+            "entity a, b\ncondition C(",
+            "type skill",
+            "} } use",
+        ] {
+            assert_same(text);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(1000))]
+
+        #[test]
+        fn segments_equal_the_whole_file_parse_on_token_soups(
+            soup in prop::collection::vec(select(LEXEMES), 0..60)
+        ) {
+            assert_same(&soup.join(" "));
+        }
+
+        #[test]
+        fn segments_equal_the_whole_file_parse_on_broken_valid_files(
+            cuts in prop::collection::vec((0..VALID.len(), 0..6usize, select(LEXEMES)), 1..4)
+        ) {
+            let mut text = VALID.to_owned();
+            for (at, len, insert) in cuts {
+                let at = (0..=at.min(text.len())).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+                let end = (at..=(at + len).min(text.len())).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(at);
+                text.replace_range(at..end, insert);
+            }
+            assert_same(&text);
+        }
+    }
 }

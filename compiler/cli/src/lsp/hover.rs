@@ -54,7 +54,7 @@ pub fn describe_symbol(snapshot: &Snapshot, symbol: Symbol) -> Option<String> {
             sections
         }
         Symbol::SkillParam(skill, index) => {
-            let param = model.skills.get(skill.index())?.params.get(index)?;
+            let param = model.skills.get(skill.index())?.params.get(index as usize)?;
             let ty = model.types.get(param.ty.index()).map_or("?", |t| t.name.as_str());
             vec![
                 code_block(&format!("{}: {ty}", param.name)),
@@ -62,16 +62,16 @@ pub fn describe_symbol(snapshot: &Snapshot, symbol: Symbol) -> Option<String> {
             ]
         }
         Symbol::ConditionParam(condition, index) => {
-            let param = model.conditions.get(condition.index())?.params.get(index)?;
+            let param = model.conditions.get(condition.index())?.params.get(index as usize)?;
             let ty = model.types.get(param.ty.index()).map_or("?", |t| t.name.as_str());
             vec![
                 code_block(&format!("{}: {ty}", param.name)),
                 format!("parameter of `{}`", describe::condition_signature(model, condition)),
             ]
         }
-        Symbol::ForVar { task, goal } => for_variable(snapshot, task, goal)?,
+        Symbol::ForVar { task, goal } => for_variable(snapshot, task as usize, goal as usize)?,
         Symbol::Task(index) => {
-            let task = model.tasks.get(index)?;
+            let task = model.tasks.get(index as usize)?;
             let goals: Vec<String> = task
                 .goals
                 .iter()

@@ -238,7 +238,7 @@ impl<'a> Resolver<'a> {
         };
         if let Some(position) = scope.maybe_position(&ident.name) {
             if let Some(id) = plan.id {
-                self.refer(Symbol::SkillParam(id, position), ident.span);
+                self.refer(Symbol::SkillParam(id, position as u32), ident.span);
             }
             return (Some(PatternArg::Param(position)), plan.param_types[position]);
         }
@@ -449,7 +449,8 @@ impl<'a> Resolver<'a> {
         for (goal_index, goal) in decl.goals.iter().enumerate() {
             let for_scope = goal.for_clause.as_ref().map(|clause| {
                 let ty = self.resolve_type(&clause.ty);
-                let symbol = plan.index.map(|task| Symbol::ForVar { task, goal: goal_index });
+                let symbol =
+                    plan.index.map(|task| Symbol::ForVar { task: task as u32, goal: goal_index as u32 });
                 if let Some(symbol) = symbol {
                     self.define(symbol, clause.var.span);
                 }

@@ -288,7 +288,7 @@ impl<'a> Resolver<'a> {
                 });
                 self.define(Symbol::Condition(id), decl.name.span);
                 for (index, param) in decl.params.iter().enumerate() {
-                    self.define(Symbol::ConditionParam(id, index), param.name.span);
+                    self.define(Symbol::ConditionParam(id, index as u32), param.name.span);
                 }
                 Some(id)
             }
@@ -322,7 +322,7 @@ impl<'a> Resolver<'a> {
             self.define(Symbol::Skill(id), decl.name.span);
             for (index, param) in decl.params.iter().enumerate() {
                 if first_param[index] == index {
-                    self.define(Symbol::SkillParam(id, index), param.name.span);
+                    self.define(Symbol::SkillParam(id, index as u32), param.name.span);
                 }
             }
         }
@@ -340,7 +340,7 @@ impl<'a> Resolver<'a> {
         let index = is_first.then_some(self.tasks_in_model);
         if let Some(index) = index {
             self.tasks_in_model += 1;
-            self.define(Symbol::Task(index), decl.name.span);
+            self.define(Symbol::Task(index as u32), decl.name.span);
         }
         self.task_plans.push(TaskPlan { decl, index });
     }
