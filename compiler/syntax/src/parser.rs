@@ -212,7 +212,10 @@ struct Segments<'t> {
 
 impl<'t> Segments<'t> {
     fn new(file: FileId, text: &'t str) -> Self {
-        Segments { file, text, items: Vec::new(), diagnostics: Vec::new(), errors: 0, first_unreported: None }
+        // Items take 20 to 150 bytes of text; room for one per 32 bytes is rarely outgrown, so
+        // the vector of a large file is not copied while it grows (untouched room costs nothing).
+        let items = Vec::with_capacity(text.len() / 32);
+        Segments { file, text, items, diagnostics: Vec::new(), errors: 0, first_unreported: None }
     }
 
     fn parse_segment(&mut self, segment: &[SpannedToken], next: Option<SpannedToken>) {
