@@ -109,20 +109,18 @@ fn unused_skills(model: &Model, file: FileId, bts: &[Option<Bt>]) -> Vec<Diagnos
             }
         }
     }
-    model
-        .skills
-        .iter()
-        .zip(used)
-        .filter(|(skill, used)| !used && skill.span.file == file)
-        .map(|(skill, _)| {
-            Diagnostic::new(
-                policyc_syntax::Code::UnusedDeclaration,
-                format!("skill `{}` is never used: no task needs what it achieves", skill.name),
-                skill.span,
-            )
-            .with_help("remove it, or add a goal that needs one of its post-conditions")
-        })
-        .collect()
+    let unused = model.skills.iter().zip(&used).filter(|(skill, used)| !**used && skill.span.file == file);
+    // Sized once: a large file may have thousands of these, and each is a big value.
+    let mut diagnostics = Vec::with_capacity(unused.clone().count());
+    diagnostics.extend(unused.map(|(skill, _)| {
+        Diagnostic::new(
+            policyc_syntax::Code::UnusedDeclaration,
+            format!("skill `{}` is never used: no task needs what it achieves", skill.name),
+            skill.span,
+        )
+        .with_help("remove it, or add a goal that needs one of its post-conditions")
+    }));
+    diagnostics
 }
 
 /// The task a command (`compile`, `run`, `metrics`, …) works on: the one named `requested`, or

@@ -82,6 +82,10 @@ impl<'a> Resolver<'a> {
         self.condition_info.reserve(conditions);
         self.model.skills.reserve(skills);
         self.skill_plans.reserve(skills);
+        self.types.reserve(types);
+        self.entities.reserve(entities);
+        self.conditions.reserve(conditions);
+        self.skills.reserve(skills);
         let definitions = types + entities + conditions + skills + params;
         self.symbols.definitions.reserve(definitions);
         // Most declarations are referred to about twice (a rough guess; growth handles more).

@@ -64,6 +64,20 @@ impl<'a, T> NameTable<'a, T> {
         Ok(())
     }
 
+    /// Make room for `additional` more names without growing (and so copying, and taking
+    /// fresh pages for) the table step by step.
+    pub(super) fn reserve(&mut self, additional: usize) {
+        let wanted = self.entries.len() + additional;
+        self.entries.reserve(additional);
+        self.order.reserve(additional);
+        // Most names are short; a longer one only makes the arena grow once more.
+        self.arena.reserve(additional * 12);
+        if wanted * 2 > self.slots.len() {
+            let size = (wanted * 2).next_power_of_two().max(16);
+            self.rehash(size);
+        }
+    }
+
     pub(super) fn get(&self, name: &str) -> Option<&T> {
         let index = self.maybe_entry_index(name, hash_name(name))?;
         Some(&self.entries[index].value)
@@ -109,7 +123,10 @@ impl<'a, T> NameTable<'a, T> {
     }
 
     fn grow(&mut self) {
-        let size = (self.slots.len() * 2).max(16);
+        self.rehash((self.slots.len() * 2).max(16));
+    }
+
+    fn rehash(&mut self, size: usize) {
         self.slots = vec![0; size];
         for (index, entry) in self.entries.iter().enumerate() {
             let slot = self.free_slot(entry.hash);
@@ -147,6 +164,23 @@ mod tests {
         assert_eq!(table.get("name10000"), None);
         assert_eq!(table.get(""), None);
         assert_eq!(table.names().count(), 10_000);
+    }
+
+    #[test]
+    fn reserved_table_finds_what_it_held_and_what_came_after() {
+        let names: Vec<String> = (0..1_000).map(|i| format!("n{i}")).collect();
+        let mut table = NameTable::default();
+        for (i, name) in names.iter().take(10).enumerate() {
+            assert_eq!(table.maybe_insert(name, i), Ok(()));
+        }
+        table.reserve(500);
+        for (i, name) in names.iter().enumerate().skip(10) {
+            assert_eq!(table.maybe_insert(name, i), Ok(()));
+        }
+        for (i, name) in names.iter().enumerate() {
+            assert_eq!(table.get(name), Some(&i));
+        }
+        assert_eq!(table.names().count(), 1_000);
     }
 
     #[test]
