@@ -45,42 +45,49 @@ impl Span {
 pub struct SourceFile {
     pub name: String,
     pub text: String,
-    /// Byte offset of the start of every line, for line/column conversion.
-    line_starts: Vec<usize>,
+    /// Byte offset of the start of every line, for line/column conversion. Built the first
+    /// time a position is converted: checking a file that has nothing to report never needs it.
+    line_starts: std::sync::OnceLock<Vec<u32>>,
 }
 
 impl SourceFile {
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> SourceFile {
-        let text = text.into();
-        let line_starts = std::iter::once(0).chain(text.match_indices('\n').map(|(i, _)| i + 1)).collect();
-        SourceFile { name: name.into(), text, line_starts }
+        SourceFile { name: name.into(), text: text.into(), line_starts: std::sync::OnceLock::new() }
+    }
+
+    fn line_starts(&self) -> &[u32] {
+        self.line_starts.get_or_init(|| {
+            // Offsets fit in `u32` like every span's.
+            std::iter::once(0).chain(self.text.match_indices('\n').map(|(i, _)| i as u32 + 1)).collect()
+        })
     }
 
     /// Zero-based (line, byte column) of a byte offset; offsets past the end clamp to it.
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
         let offset = offset.min(self.text.len());
-        let line = match self.line_starts.binary_search(&offset) {
+        let line_starts = self.line_starts();
+        let line = match line_starts.binary_search(&(offset as u32)) {
             Ok(line) => line,
             Err(next) => next - 1,
         };
-        (line, offset - self.line_starts[line])
+        (line, offset - line_starts[line] as usize)
     }
 
     /// One-based (line, column in characters), as compilers print them.
     pub fn line_col_human(&self, offset: usize) -> (usize, usize) {
         let (line, byte_col) = self.line_col(offset);
-        let start = self.line_starts[line];
+        let start = self.line_starts()[line] as usize;
         let end = (start + byte_col).min(self.text.len());
         let chars = self.text.get(start..end).map_or(byte_col, |s| s.chars().count());
         (line + 1, chars + 1)
     }
 
     pub fn line_count(&self) -> usize {
-        self.line_starts.len()
+        self.line_starts().len()
     }
 
     pub fn line_start(&self, line: usize) -> usize {
-        self.line_starts.get(line).copied().unwrap_or(self.text.len())
+        self.line_starts().get(line).map_or(self.text.len(), |&start| start as usize)
     }
 }
 
