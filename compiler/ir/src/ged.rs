@@ -119,7 +119,7 @@ impl Graph {
     /// The HFSM's flattened multigraph.
     pub fn of_hfsm(hfsm: &Hfsm, model: &Model) -> Graph {
         let mut graph = Graph::default();
-        let flat = &hfsm.flat.graph;
+        let flat = &hfsm.flat().graph;
         for vertex in flat.node_indices() {
             let v = flat[vertex];
             let name = match v {

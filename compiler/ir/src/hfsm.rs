@@ -7,7 +7,7 @@
 //! flattened multigraph ([`FlatHfsm`]) the paper counts for metrics (17 vertices / 44 edges for
 //! the baseline).
 
-use petgraph::graph::DiGraph;
+use petgraph::graph::{DiGraph, NodeIndex};
 use policyc_syntax::Span;
 use serde::Serialize;
 
@@ -68,7 +68,7 @@ impl ContainerKind {
 #[serde(rename_all = "lowercase")]
 pub enum WireTarget {
     /// Enter the parent's child at this position.
-    Child(usize),
+    Child(u32),
     /// The parent reports this outcome.
     Exit(Outcome),
 }
@@ -76,7 +76,7 @@ pub enum WireTarget {
 /// One transition inside a container: child at position `child` reported `outcome`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 pub struct Wire {
-    pub child: usize,
+    pub child: u32,
     pub outcome: Outcome,
     pub target: WireTarget,
 }
@@ -103,10 +103,10 @@ impl Container {
     /// Where `outcome` of the child at `position` leads.
     pub fn maybe_wire(&self, position: usize, outcome: Outcome) -> Option<WireTarget> {
         // Wires are sorted by child position (at most 3 per child): binary search, then scan.
-        let start = self.wiring.partition_point(|w| w.child < position);
+        let start = self.wiring.partition_point(|w| (w.child as usize) < position);
         self.wiring[start..]
             .iter()
-            .take_while(|w| w.child == position)
+            .take_while(|w| w.child as usize == position)
             .find(|w| w.outcome == outcome)
             .map(|w| w.target)
     }
@@ -166,7 +166,6 @@ pub struct Hfsm {
     pub task: String,
     /// In the BT's pre-order: `containers[i]` mimics BT node `i`.
     pub containers: Vec<Container>,
-    pub flat: FlatHfsm,
 }
 
 impl Hfsm {
@@ -174,6 +173,70 @@ impl Hfsm {
 
     pub fn container(&self, id: ContainerId) -> &Container {
         &self.containers[id.index()]
+    }
+
+    /// (vertices, edges) of the flattened multigraph ([`Hfsm::flat`]) without building it: one
+    /// vertex per container plus the 3 root outcomes; per container its outcome edges and, for
+    /// a container with children, the entry edge.
+    pub fn flat_counts(&self) -> (usize, usize) {
+        let edges = self
+            .containers
+            .iter()
+            .map(|c| c.kind.outcomes().len() + usize::from(!c.children.is_empty()))
+            .sum();
+        (self.containers.len() + Outcome::ALL.len(), edges)
+    }
+
+    /// The flattened multigraph (SPEC §3.4 graph convention), built from the containers:
+    /// container `i` is vertex `i`, then the root's three outcomes; each container's edges in
+    /// container order, the entry into its first child first, then one per outcome, to where
+    /// the parent's wiring sends it (the next sibling it enters, else the parent itself).
+    pub fn flat(&self) -> FlatHfsm {
+        let n = self.containers.len();
+        let (vertices, edges) = self.flat_counts();
+        let mut graph: DiGraph<FlatVertex, FlatEdge> = DiGraph::with_capacity(vertices, edges);
+        for i in 0..n {
+            graph.add_node(FlatVertex::Container(ContainerId(i as u32)));
+        }
+        let root_outcomes: Vec<NodeIndex> =
+            Outcome::ALL.iter().map(|&o| graph.add_node(FlatVertex::RootOutcome(o))).collect();
+        // Position of each container among its siblings (a root can have thousands of children).
+        let mut position_in_parent = vec![0usize; n];
+        for container in &self.containers {
+            for (position, child) in container.children.iter().enumerate() {
+                if let Some(slot) = position_in_parent.get_mut(child.index()) {
+                    *slot = position;
+                }
+            }
+        }
+        for (index, container) in self.containers.iter().enumerate() {
+            let vertex = NodeIndex::new(index);
+            let edge = |kind| FlatEdge { kind, bt_node: container.bt_node, span: container.span };
+            if let Some(first) = container.children.first() {
+                graph.add_edge(vertex, NodeIndex::new(first.index()), edge(FlatEdgeKind::Entry));
+            }
+            for &outcome in container.kind.outcomes() {
+                let target = match container.parent {
+                    None => root_outcomes[Outcome::ALL.iter().position(|&o| o == outcome).unwrap_or(0)],
+                    Some(parent) => {
+                        let parent_container = self.container(parent);
+                        let continue_on = match parent_container.kind {
+                            ContainerKind::Sequence => Some(Outcome::Success),
+                            ContainerKind::Fallback => Some(Outcome::Failure),
+                            // A leaf has no wiring (a malformed tree could give one children).
+                            _ => None,
+                        };
+                        let next = position_in_parent[index] + 1;
+                        match parent_container.children.get(next) {
+                            Some(sibling) if continue_on == Some(outcome) => NodeIndex::new(sibling.index()),
+                            _ => NodeIndex::new(parent.index()),
+                        }
+                    }
+                };
+                graph.add_edge(vertex, target, edge(FlatEdgeKind::Outcome(outcome)));
+            }
+        }
+        FlatHfsm { graph }
     }
 
     /// `Fallback`, `Action MoveTo(cube)`: the vertex label of labeled GED, like the BT's.
@@ -229,9 +292,9 @@ impl Hfsm {
                 };
                 let parent_container = self.container(parent);
                 match parent_container.maybe_wire(position, outcome) {
-                    Some(WireTarget::Child(next)) if next < parent_container.children.len() => {
-                        stack.push((parent, next));
-                        current = parent_container.children[next];
+                    Some(WireTarget::Child(next)) if (next as usize) < parent_container.children.len() => {
+                        stack.push((parent, next as usize));
+                        current = parent_container.children[next as usize];
                         break;
                     }
                     Some(WireTarget::Exit(exit)) => outcome = exit,

@@ -120,7 +120,8 @@ pub fn fsm_metrics(fsm: &Fsm) -> Metrics {
 
 /// Counted on the flattened multigraph.
 pub fn hfsm_metrics(hfsm: &Hfsm) -> Metrics {
-    Metrics::of_state_graph(hfsm.flat.graph.node_count() as u64, hfsm.flat.graph.edge_count() as u64)
+    let (vertices, edges) = hfsm.flat_counts();
+    Metrics::of_state_graph(vertices as u64, edges as u64)
 }
 
 /// Every target of one task, lowered once.

@@ -10,11 +10,13 @@ fn counts(case: &common::Case) -> [(usize, usize); 4] {
     let fsm = lower_fsm(&case.bt, &case.model).graph();
     let seq = lower_seq_fsm(&case.bt, &case.model).graph();
     let hfsm = lower_hfsm(&case.bt, &case.model);
+    let flat = hfsm.flat();
+    assert_eq!(hfsm.flat_counts(), (flat.graph.node_count(), flat.graph.edge_count()));
     [
         (case.bt.len(), case.bt.edge_count()),
         (fsm.node_count(), fsm.edge_count()),
         (seq.node_count(), seq.edge_count()),
-        (hfsm.flat.graph.node_count(), hfsm.flat.graph.edge_count()),
+        (flat.graph.node_count(), flat.graph.edge_count()),
     ]
 }
 

@@ -232,7 +232,9 @@ fn sequential_fsm_of_the_baseline() {
 fn hfsm_of_the_baseline_wires_like_the_bt() {
     let (bt, model) = hand_built_baseline();
     let hfsm = lower_hfsm(&bt, &model);
-    assert_eq!((hfsm.flat.graph.node_count(), hfsm.flat.graph.edge_count()), (17, 44));
+    let flat = hfsm.flat();
+    assert_eq!((flat.graph.node_count(), flat.graph.edge_count()), (17, 44));
+    assert_eq!(hfsm.flat_counts(), (17, 44));
     // Sequence#2: InHand fallback's Success → next child, Failure/Running → exit.
     let sequence = hfsm.container(policyc_ir::hfsm::ContainerId(2));
     use policyc_ir::hfsm::WireTarget::{Child, Exit};
@@ -576,7 +578,9 @@ fn flat_hfsm_edges_follow_the_wiring() {
     let cases = [fetch_case(Step::RechargeDock), five_cubes_case(4, true), common::many_goals_case(30, true)];
     for case in &cases {
         let hfsm: Hfsm = lower_hfsm(&case.bt, &case.model);
-        let graph = &hfsm.flat.graph;
+        let flat = hfsm.flat();
+        let graph = &flat.graph;
+        assert_eq!(hfsm.flat_counts(), (graph.node_count(), graph.edge_count()), "{}", case.name);
         let mut outcome_edges = 0;
         for edge in graph.edge_indices() {
             let FlatEdgeKind::Outcome(outcome) = graph[edge].kind else { continue };
@@ -588,7 +592,7 @@ fn flat_hfsm_edges_follow_the_wiring() {
                     let siblings = &hfsm.container(parent).children;
                     let position = siblings.iter().position(|&c| c == id).expect("a child of its parent");
                     match hfsm.container(parent).maybe_wire(position, outcome) {
-                        Some(WireTarget::Child(next)) => FlatVertex::Container(siblings[next]),
+                        Some(WireTarget::Child(next)) => FlatVertex::Container(siblings[next as usize]),
                         _ => FlatVertex::Container(parent),
                     }
                 }

@@ -337,15 +337,13 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
 
 /// The container tree, indented, with each control container's wiring.
 pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
-    let graph = &hfsm.flat.graph;
+    let (vertices, edges) = hfsm.flat_counts();
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "hfsm {}: {} containers; flattened graph {} vertices, {} edges",
+        "hfsm {}: {} containers; flattened graph {vertices} vertices, {edges} edges",
         hfsm.task,
         hfsm.containers.len(),
-        graph.node_count(),
-        graph.edge_count()
     );
     // Pre-order with depth (iterative).
     let mut stack = vec![(crate::hfsm::Hfsm::ROOT, 0usize)];
@@ -354,11 +352,13 @@ pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
         let indent = "  ".repeat(depth);
         let _ = writeln!(out, "{indent}{} [{}]", container.name, hfsm.container_label(model, id));
         for wire in &container.wiring {
-            let child = container.children.get(wire.child).map_or("?", |c| hfsm.container(*c).name.as_str());
+            let child =
+                container.children.get(wire.child as usize).map_or("?", |c| hfsm.container(*c).name.as_str());
             let target = match wire.target {
-                WireTarget::Child(next) => {
-                    container.children.get(next).map_or("?".to_string(), |c| hfsm.container(*c).name.clone())
-                }
+                WireTarget::Child(next) => container
+                    .children
+                    .get(next as usize)
+                    .map_or("?".to_string(), |c| hfsm.container(*c).name.clone()),
                 WireTarget::Exit(outcome) => {
                     format!("{} of {}", outcome.name().to_uppercase(), container.name)
                 }
@@ -374,7 +374,8 @@ pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
 
 /// Graphviz dot of the flattened multigraph, outcome edges coloured as in the paper.
 pub fn hfsm_dot(hfsm: &Hfsm, model: &Model) -> String {
-    let graph = &hfsm.flat.graph;
+    let flat = hfsm.flat();
+    let graph = &flat.graph;
     let name_of = |vertex: FlatVertex| match vertex {
         FlatVertex::Container(id) => hfsm.container(id).name.clone(),
         FlatVertex::RootOutcome(outcome) => outcome.name().to_uppercase(),
@@ -446,11 +447,12 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
             entry
         })
         .collect();
+    let (flat_vertices, flat_edges) = hfsm.flat_counts();
     json!({
         "target": "hfsm",
         "task": hfsm.task,
         "containers": containers,
-        "flat": {"vertices": hfsm.flat.graph.node_count(), "edges": hfsm.flat.graph.edge_count()},
+        "flat": {"vertices": flat_vertices, "edges": flat_edges},
     })
 }
 
@@ -547,7 +549,7 @@ pub fn hfsm_scxml(hfsm: &Hfsm, model: &Model) -> String {
                         for &outcome in container.kind.outcomes() {
                             let target = match parent_container.maybe_wire(position, outcome) {
                                 Some(WireTarget::Child(next)) => {
-                                    container_ids[parent_container.children[next].index()].clone()
+                                    container_ids[parent_container.children[next as usize].index()].clone()
                                 }
                                 Some(WireTarget::Exit(exit)) => {
                                     outcome_ids[parent.index()][outcome_position(exit)].clone()

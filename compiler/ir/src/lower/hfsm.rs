@@ -1,13 +1,8 @@
-//! BT → HFSM (SPEC §3.4): one container per BT node, wired as the BT semantics say, and the
-//! flattened multigraph the paper counts.
-
-use petgraph::graph::{DiGraph, NodeIndex};
+//! BT → HFSM (SPEC §3.4): one container per BT node, wired as the BT semantics say (the
+//! flattened multigraph the paper counts is built on demand, [`Hfsm::flat`]).
 
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::hfsm::{
-    Container, ContainerId, ContainerKind, FlatEdge, FlatEdgeKind, FlatHfsm, FlatVertex, Hfsm, Outcome, Wire,
-    WireTarget,
-};
+use crate::hfsm::{Container, ContainerId, ContainerKind, Hfsm, Outcome, Wire, WireTarget};
 use crate::model::Model;
 
 use super::names::{NameKeys, NameUses};
@@ -21,14 +16,13 @@ fn wire_target(kind: &ContainerKind, position: usize, len: usize, outcome: Outco
         _ => Outcome::Failure,
     };
     if outcome == continue_on && position + 1 < len {
-        WireTarget::Child(position + 1)
+        WireTarget::Child(position as u32 + 1)
     } else {
         WireTarget::Exit(outcome)
     }
 }
 
-/// Lower a BT to the HFSM: containers and, in the same pass over the tree, the flattened graph
-/// (the paper's graph view, SPEC §3.4 graph convention).
+/// Lower a BT to the HFSM: one container per BT node, in the BT's order.
 pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
     lower_hfsm_with_keys(bt, model, NameKeys::new(model))
 }
@@ -39,21 +33,6 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -
     let mut containers: Vec<Container> = Vec::with_capacity(n);
     // Uses of each leaf name so far, keyed without building the name twice.
     let mut name_uses = NameUses::with_capacity(n);
-    // Vertices first: container `i` is vertex `i`, then the root's three outcomes. At most one
-    // entry edge and three outcome edges per container.
-    let mut graph: DiGraph<FlatVertex, FlatEdge> = DiGraph::with_capacity(n + Outcome::ALL.len(), 4 * n);
-    for i in 0..n {
-        graph.add_node(FlatVertex::Container(ContainerId(i as u32)));
-    }
-    let root_outcomes: Vec<NodeIndex> =
-        Outcome::ALL.iter().map(|&o| graph.add_node(FlatVertex::RootOutcome(o))).collect();
-    // Position of each node among its siblings (a root can have thousands of children).
-    let mut position_in_parent = vec![0usize; n];
-    for node in &bt.nodes {
-        for (position, child) in node.children.iter().enumerate() {
-            position_in_parent[child.index()] = position;
-        }
-    }
     for (index, node) in bt.nodes.iter().enumerate() {
         let kind = match &node.kind {
             NodeKind::Sequence => ContainerKind::Sequence,
@@ -86,36 +65,9 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -
                 };
                 for &outcome in outcomes {
                     let target = wire_target(&kind, position, node.children.len(), outcome);
-                    wiring.push(Wire { child: position, outcome, target });
+                    wiring.push(Wire { child: position as u32, outcome, target });
                 }
             }
-        }
-        // Flattened edges: entry into the first child, then one per outcome, to where the
-        // parent's wiring sends it (the next sibling it enters, else the parent itself).
-        let vertex = NodeIndex::new(index);
-        let edge = |kind| FlatEdge { kind, bt_node: NodeId(index as u32), span: node.span };
-        if let Some(first) = node.children.first() {
-            graph.add_edge(vertex, NodeIndex::new(first.index()), edge(FlatEdgeKind::Entry));
-        }
-        for &outcome in kind.outcomes() {
-            let target = match node.parent {
-                None => root_outcomes[Outcome::ALL.iter().position(|&o| o == outcome).unwrap_or(0)],
-                Some(parent) => {
-                    let parent_node = bt.node(parent);
-                    let continue_on = match parent_node.kind {
-                        NodeKind::Sequence => Some(Outcome::Success),
-                        NodeKind::Fallback => Some(Outcome::Failure),
-                        // A leaf has no wiring (a malformed tree could give one children).
-                        _ => None,
-                    };
-                    let next = position_in_parent[index] + 1;
-                    match parent_node.children.get(next) {
-                        Some(sibling) if continue_on == Some(outcome) => NodeIndex::new(sibling.index()),
-                        _ => NodeIndex::new(parent.index()),
-                    }
-                }
-            };
-            graph.add_edge(vertex, target, edge(FlatEdgeKind::Outcome(outcome)));
         }
         containers.push(Container {
             name,
@@ -127,5 +79,5 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -
             span: node.span,
         });
     }
-    Hfsm { task: bt.task.clone(), containers, flat: FlatHfsm { graph } }
+    Hfsm { task: bt.task.clone(), containers }
 }

@@ -73,7 +73,7 @@ impl HfsmExecutor {
             for position in 0..valid.len() {
                 for outcome in [IrOutcome::Running, IrOutcome::Success, IrOutcome::Failure] {
                     let code = match container.maybe_wire(position, outcome) {
-                        Some(WireTarget::Child(next)) if next < valid.len() => next as u32,
+                        Some(WireTarget::Child(next)) if (next as usize) < valid.len() => next,
                         Some(WireTarget::Exit(IrOutcome::Running)) => EXIT_RUNNING,
                         Some(WireTarget::Exit(IrOutcome::Success)) => EXIT_SUCCESS,
                         Some(WireTarget::Exit(IrOutcome::Failure)) => EXIT_FAILURE,
