@@ -119,11 +119,12 @@ impl Graph {
     /// The HFSM's flattened multigraph.
     pub fn of_hfsm(hfsm: &Hfsm, model: &Model) -> Graph {
         let mut graph = Graph::default();
+        let names = hfsm.container_names(model);
         let flat = &hfsm.flat().graph;
         for vertex in flat.node_indices() {
             let v = flat[vertex];
             let name = match v {
-                FlatVertex::Container(id) => hfsm.container(id).name.clone(),
+                FlatVertex::Container(id) => names[id.index()].clone(),
                 FlatVertex::RootOutcome(outcome) => outcome.name().to_uppercase(),
             };
             graph.add_node(hfsm.vertex_label(model, v), name);

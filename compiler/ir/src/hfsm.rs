@@ -83,11 +83,10 @@ pub struct Wire {
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Container {
-    /// Unique within the HFSM: `Sequence#3`, `Fallback#0` for control containers (the number is
-    /// the container id), the atom or action for leaves (`RobotAt(cube)`, `MoveTo(cube)`), with
-    /// `#id` appended when a leaf's name repeats.
-    pub name: String,
     pub kind: ContainerKind,
+    /// Whether the container's name ([`Hfsm::container_name`]) ends in `#id`: always for a
+    /// control container, for a leaf when an earlier leaf has the same name.
+    pub numbered: bool,
     pub children: Vec<ContainerId>,
     pub parent: Option<ContainerId>,
     /// For control containers: every (child, outcome) pair the child can report, sorted by
@@ -173,6 +172,29 @@ impl Hfsm {
 
     pub fn container(&self, id: ContainerId) -> &Container {
         &self.containers[id.index()]
+    }
+
+    /// The container's name, unique within the HFSM: `Sequence#3`, `Fallback#0` for control
+    /// containers (the number is the container id), the atom or action for leaves
+    /// (`RobotAt(cube)`, `MoveTo(cube)`), with `#id` appended when a leaf's name repeats
+    /// ([`Container::numbered`]). Built on demand: only the emitters need names.
+    pub fn container_name(&self, model: &Model, id: ContainerId) -> String {
+        let container = self.container(id);
+        let mut name = match &container.kind {
+            ContainerKind::Sequence | ContainerKind::Fallback => container.kind.kind_name().to_string(),
+            ContainerKind::Condition(atom) => model.atom_name(atom),
+            ContainerKind::Action(action) => model.action_name(action),
+        };
+        if container.numbered {
+            use std::fmt::Write;
+            let _ = write!(name, "#{}", id.0);
+        }
+        name
+    }
+
+    /// Every container's name ([`Hfsm::container_name`]), in container order.
+    pub fn container_names(&self, model: &Model) -> Vec<String> {
+        (0..self.containers.len() as u32).map(|i| self.container_name(model, ContainerId(i))).collect()
     }
 
     /// (vertices, edges) of the flattened multigraph ([`Hfsm::flat`]) without building it: one

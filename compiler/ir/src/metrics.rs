@@ -143,7 +143,7 @@ impl CompiledTargets {
         CompiledTargets {
             fsm: lower_fsm_with_keys(bt, model, plan.clone(), keys()),
             seq_fsm: lower_seq_fsm_with_keys(bt, model, plan, keys()),
-            hfsm: lower_hfsm_with_keys(bt, model, keys()),
+            hfsm: lower_hfsm_with_keys(bt, keys()),
             classes,
         }
     }

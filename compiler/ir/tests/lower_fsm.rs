@@ -469,58 +469,66 @@ fn metrics_scaling_probe() {
     }
 }
 
-/// The benchmark's body at one size (`POLICYC_PROBE_GOALS`, default 1000), phase by phase, run
-/// `POLICYC_PROBE_RUNS` times (default 3): for comparing sizes under valgrind or `perf`.
+/// The benchmark's body phase by phase, at each size of `POLICYC_PROBE_GOALS` (comma-separated,
+/// default 1000), the sizes' runs interleaved, `POLICYC_PROBE_RUNS` times (default 3): for
+/// comparing sizes under valgrind or `perf`, or on a busy machine (the fastest run per phase).
 #[test]
-#[ignore = "timing probe; run with --release -- --ignored --nocapture"]
+#[ignore]
 fn single_size_probe() {
     use policyc_ir::ged::{fsm_ged, GedOptions};
     use policyc_ir::lower::lower_fsm_with_plan;
     use policyc_ir::metrics::{fsm_metrics, hfsm_metrics};
-    let env =
-        |name: &str, default: usize| std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default);
-    let goals = env("POLICYC_PROBE_GOALS", 1000);
-    let case = common::many_goals_case(goals, false);
-    // The fastest of the runs, per phase: robust against other work on the machine.
-    let mut best: Vec<(&'static str, std::time::Duration)> = Vec::new();
-    for _ in 0..env("POLICYC_PROBE_RUNS", 3) {
-        let mut times = Vec::new();
-        let mut t = std::time::Instant::now();
-        let mut lap = |name: &'static str| {
-            times.push((name, t.elapsed()));
-            t = std::time::Instant::now();
-        };
-        let plan = nominal_plan(&case.bt, &case.model);
-        lap("plan");
-        let fsm = lower_fsm_with_plan(&case.bt, &case.model, plan);
-        lap("fsm");
-        let seq = lower_seq_fsm(&case.bt, &case.model);
-        lap("seq (with plan)");
-        let hfsm = lower_hfsm(&case.bt, &case.model);
-        lap("hfsm");
-        let counts = (fsm_metrics(&fsm), fsm_metrics(&seq), hfsm_metrics(&hfsm));
-        lap("counts");
-        let effort = fsm_ged(&seq, &fsm, &case.model, GedOptions::unlabeled());
-        lap("effort");
-        drop((fsm, seq, hfsm));
-        lap("drop");
-        assert_eq!((effort.bounds.ged, counts.0.edges), (12 * goals as u64 + 3, 16 * goals as u64 + 2));
-        if best.is_empty() {
-            best = times;
-        } else {
-            for (slot, (_, time)) in best.iter_mut().zip(times) {
-                slot.1 = slot.1.min(time);
+    let var = |name: &str| std::env::var(name).ok();
+    let sizes: Vec<usize> = var("POLICYC_PROBE_GOALS")
+        .map(|s| s.split(',').filter_map(|g| g.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![1000]);
+    let runs = var("POLICYC_PROBE_RUNS").and_then(|s| s.parse().ok()).unwrap_or(3);
+    let cases: Vec<_> = sizes.iter().map(|&goals| common::many_goals_case(goals, false)).collect();
+    // The fastest of the runs, per size and phase: robust against other work on the machine.
+    let mut best: Vec<Vec<(&'static str, std::time::Duration)>> = vec![Vec::new(); sizes.len()];
+    for _ in 0..runs {
+        for ((&goals, case), best) in sizes.iter().zip(&cases).zip(&mut best) {
+            let mut times = Vec::new();
+            let mut t = std::time::Instant::now();
+            let mut lap = |name: &'static str| {
+                times.push((name, t.elapsed()));
+                t = std::time::Instant::now();
+            };
+            let plan = nominal_plan(&case.bt, &case.model);
+            lap("plan");
+            let fsm = lower_fsm_with_plan(&case.bt, &case.model, plan);
+            lap("fsm");
+            let seq = lower_seq_fsm(&case.bt, &case.model);
+            lap("seq (with plan)");
+            let hfsm = lower_hfsm(&case.bt, &case.model);
+            lap("hfsm");
+            let counts = (fsm_metrics(&fsm), fsm_metrics(&seq), hfsm_metrics(&hfsm));
+            lap("counts");
+            let effort = fsm_ged(&seq, &fsm, &case.model, GedOptions::unlabeled());
+            lap("effort");
+            drop((fsm, seq, hfsm));
+            lap("drop");
+            assert_eq!((effort.bounds.ged, counts.0.edges), (12 * goals as u64 + 3, 16 * goals as u64 + 2));
+            if best.is_empty() {
+                *best = times;
+            } else {
+                for (slot, (_, time)) in best.iter_mut().zip(times) {
+                    slot.1 = slot.1.min(time);
+                }
             }
         }
     }
-    let total: std::time::Duration = best.iter().map(|(_, d)| *d).sum();
-    let per_goal = |d: std::time::Duration| d.as_nanos() as f64 / goals as f64;
-    let phases: Vec<String> = best.iter().map(|(name, d)| format!("{name} {:.0}", per_goal(*d))).collect();
-    eprintln!(
-        "{goals} goals, fastest run per phase, ns/goal: total {:.0}: {}",
-        per_goal(total),
-        phases.join(", ")
-    );
+    for (&goals, best) in sizes.iter().zip(&best) {
+        let total: std::time::Duration = best.iter().map(|(_, d)| *d).sum();
+        let per_goal = |d: std::time::Duration| d.as_nanos() as f64 / goals as f64;
+        let phases: Vec<String> =
+            best.iter().map(|(name, d)| format!("{name} {:.0}", per_goal(*d))).collect();
+        eprintln!(
+            "{goals} goals, fastest run per phase, ns/goal: total {:.0}: {}",
+            per_goal(total),
+            phases.join(", ")
+        );
+    }
 }
 
 /// The effort's GED on FSMs directly equals the GED of their string graphs (the same bounds,

@@ -345,22 +345,24 @@ pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
         hfsm.task,
         hfsm.containers.len(),
     );
+    let names = hfsm.container_names(model);
     // Pre-order with depth (iterative).
     let mut stack = vec![(crate::hfsm::Hfsm::ROOT, 0usize)];
     while let Some((id, depth)) = stack.pop() {
         let Some(container) = hfsm.containers.get(id.index()) else { continue };
         let indent = "  ".repeat(depth);
-        let _ = writeln!(out, "{indent}{} [{}]", container.name, hfsm.container_label(model, id));
+        let name = &names[id.index()];
+        let _ = writeln!(out, "{indent}{name} [{}]", hfsm.container_label(model, id));
         for wire in &container.wiring {
             let child =
-                container.children.get(wire.child as usize).map_or("?", |c| hfsm.container(*c).name.as_str());
+                container.children.get(wire.child as usize).map_or("?", |c| names[c.index()].as_str());
             let target = match wire.target {
                 WireTarget::Child(next) => container
                     .children
                     .get(next as usize)
-                    .map_or("?".to_string(), |c| hfsm.container(*c).name.clone()),
+                    .map_or("?".to_string(), |c| names[c.index()].clone()),
                 WireTarget::Exit(outcome) => {
-                    format!("{} of {}", outcome.name().to_uppercase(), container.name)
+                    format!("{} of {name}", outcome.name().to_uppercase())
                 }
             };
             let _ = writeln!(out, "{indent}  | {child} {} -> {target}", wire.outcome.name());
@@ -376,8 +378,9 @@ pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
 pub fn hfsm_dot(hfsm: &Hfsm, model: &Model) -> String {
     let flat = hfsm.flat();
     let graph = &flat.graph;
+    let names = hfsm.container_names(model);
     let name_of = |vertex: FlatVertex| match vertex {
-        FlatVertex::Container(id) => hfsm.container(id).name.clone(),
+        FlatVertex::Container(id) => names[id.index()].clone(),
         FlatVertex::RootOutcome(outcome) => outcome.name().to_uppercase(),
     };
     let mut out = String::new();
@@ -425,7 +428,7 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
         .map(|(index, c)| {
             let mut entry = json!({
                 "id": index,
-                "name": c.name,
+                "name": hfsm.container_name(model, crate::hfsm::ContainerId(index as u32)),
                 "kind": c.kind.kind_name().to_lowercase(),
                 "children": c.children.iter().map(|x| x.0).collect::<Vec<_>>(),
                 "wiring": c.wiring.iter().map(|w| json!({
@@ -459,7 +462,7 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
 /// W3C SCXML 1.0 of the HFSM: one nested `<state>` per container.
 pub fn hfsm_scxml(hfsm: &Hfsm, model: &Model) -> String {
     let mut ids = XmlIds::new();
-    let container_ids: Vec<String> = hfsm.containers.iter().map(|c| ids.make(&c.name)).collect();
+    let container_ids: Vec<String> = hfsm.container_names(model).iter().map(|name| ids.make(name)).collect();
     let outcome_ids: Vec<[String; 3]> = container_ids
         .iter()
         .map(|id| Outcome::ALL.map(|o| ids.make(&format!("{id}.{}", o.name()))))

@@ -24,11 +24,11 @@ fn wire_target(kind: &ContainerKind, position: usize, len: usize, outcome: Outco
 
 /// Lower a BT to the HFSM: one container per BT node, in the BT's order.
 pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
-    lower_hfsm_with_keys(bt, model, NameKeys::new(model))
+    lower_hfsm_with_keys(bt, NameKeys::new(model))
 }
 
 /// [`lower_hfsm`] with name classes computed once for several lowerings.
-pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -> Hfsm {
+pub(crate) fn lower_hfsm_with_keys(bt: &Bt, mut keys: NameKeys) -> Hfsm {
     let n = bt.len();
     let mut containers: Vec<Container> = Vec::with_capacity(n);
     // Uses of each leaf name so far, keyed without building the name twice.
@@ -40,21 +40,14 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -
             NodeKind::Condition(atom) => ContainerKind::Condition(atom.clone()),
             NodeKind::Action(action) => ContainerKind::Action(action.clone()),
         };
-        let (name, key) = match &kind {
-            ContainerKind::Sequence | ContainerKind::Fallback => {
-                (format!("{}#{index}", kind.kind_name()), None)
-            }
-            ContainerKind::Condition(atom) => (model.atom_name(atom), Some(keys.atom(atom))),
-            ContainerKind::Action(action) => (model.action_name(action), Some(keys.action(action))),
+        let key = match &kind {
+            ContainerKind::Sequence | ContainerKind::Fallback => None,
+            ContainerKind::Condition(atom) => Some(keys.atom(atom)),
+            ContainerKind::Action(action) => Some(keys.action(action)),
         };
         // Only leaves are counted: a control's name carries its unique index, and a leaf's never
         // contains `#` (names are identifiers), so the two never collide.
-        let repeated = key.is_some_and(|key| name_uses.record(key).is_some());
-        let mut name = name;
-        if repeated {
-            use std::fmt::Write;
-            let _ = write!(name, "#{index}");
-        }
+        let numbered = key.is_none_or(|key| name_uses.record(key).is_some());
         let mut wiring = Vec::with_capacity(if kind.is_leaf() { 0 } else { 3 * node.children.len() });
         if !kind.is_leaf() {
             for (position, child) in node.children.iter().enumerate() {
@@ -70,8 +63,8 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -
             }
         }
         containers.push(Container {
-            name,
             kind,
+            numbered,
             children: node.children.iter().map(|c| ContainerId(c.0)).collect(),
             parent: node.parent.map(|p| ContainerId(p.0)),
             wiring,
