@@ -7,8 +7,6 @@
 
 use std::collections::BTreeSet;
 
-use crate::HashSet;
-
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{NominalPlan, Outcome, PlanEnd};
 use crate::model::{GoalKind, GroundAtom, Model, PatternArg};
@@ -187,24 +185,30 @@ pub struct IncrementalTicker<'a> {
     bt: &'a Bt,
     /// The atom index of each Condition node (`NO_ATOM`: none).
     atom_of_node: Vec<u32>,
-    position_in_parent: Vec<usize>,
+    position_in_parent: Vec<u32>,
     cache: Vec<Option<CachedResult>>,
     dirty: Vec<bool>,
-    /// Per control node: the positions of its children that changed since it last looked, a
-    /// sorted set (a vector keeps its capacity between ticks; a tree set allocates per insert).
-    dirty_children: Vec<Vec<u32>>,
-    /// Condition nodes whose cached status reads each atom (each subscribed at most once).
-    watchers: Vec<Vec<NodeId>>,
+    /// Per control node: the first position of a child that changed since it last looked
+    /// (`NONE`: none). The first is all re-evaluation needs: it re-evaluates the children from
+    /// there in order, and a changed child further on is marked dirty itself, so it is
+    /// recomputed when reached.
+    first_dirty_child: Vec<u32>,
+    /// Condition nodes whose cached status reads each atom (each subscribed at most once), as
+    /// lists chained through `next_watcher`: the newest watcher of each atom (`NONE`: none).
+    first_watcher: Vec<u32>,
+    next_watcher: Vec<u32>,
     watching: Vec<bool>,
 }
+
+const NONE: u32 = u32::MAX;
 
 impl<'a> IncrementalTicker<'a> {
     pub fn new(bt: &'a Bt, atoms: &AtomTable) -> IncrementalTicker<'a> {
         let n = bt.len();
-        let mut position_in_parent = vec![0; n];
+        let mut position_in_parent = vec![0u32; n];
         for node in &bt.nodes {
             for (position, child) in node.children.iter().enumerate() {
-                position_in_parent[child.index()] = position;
+                position_in_parent[child.index()] = position as u32;
             }
         }
         // The table remembers the atom of each node it read; a table of another tree is looked up.
@@ -226,8 +230,9 @@ impl<'a> IncrementalTicker<'a> {
             position_in_parent,
             cache: vec![None; n],
             dirty: vec![true; n],
-            dirty_children: vec![Vec::new(); n],
-            watchers: vec![Vec::new(); atoms.len()],
+            first_dirty_child: vec![NONE; n],
+            first_watcher: vec![NONE; atoms.len()],
+            next_watcher: vec![NONE; n],
             watching: vec![false; n],
         }
     }
@@ -242,18 +247,17 @@ impl<'a> IncrementalTicker<'a> {
 
     /// Atom `atom` changed value: invalidate what read it.
     pub fn atom_changed(&mut self, atom: usize) {
-        let Some(watchers) = self.watchers.get_mut(atom) else {
+        let Some(first) = self.first_watcher.get_mut(atom) else {
             return;
         };
-        let mut watchers = std::mem::take(watchers);
-        for &node in &watchers {
-            self.watching[node.index()] = false;
-            self.mark_dirty(node);
+        // Marking subscribes nothing, so the list can be taken whole.
+        let mut watcher = std::mem::replace(first, NONE);
+        while watcher != NONE {
+            let node = watcher as usize;
+            watcher = std::mem::replace(&mut self.next_watcher[node], NONE);
+            self.watching[node] = false;
+            self.mark_dirty(NodeId(node as u32));
         }
-        // Marking subscribes nothing: hand the emptied vector back, so re-subscribing on the
-        // next tick reuses its capacity instead of allocating.
-        watchers.clear();
-        self.watchers[atom] = watchers;
     }
 
     fn mark_dirty(&mut self, mut node: NodeId) {
@@ -268,14 +272,12 @@ impl<'a> IncrementalTicker<'a> {
             let position = self.position_in_parent[node.index()];
             // A parent that never reached this child does not depend on it.
             if let Some(cached) = self.cache[parent.index()] {
-                if !self.dirty[parent.index()] && position > cached.stop as usize {
+                if !self.dirty[parent.index()] && position > cached.stop {
                     return;
                 }
             }
-            let dirty = &mut self.dirty_children[parent.index()];
-            if let Err(at) = dirty.binary_search(&(position as u32)) {
-                dirty.insert(at, position as u32);
-            }
+            let first = &mut self.first_dirty_child[parent.index()];
+            *first = (*first).min(position);
             node = parent;
         }
     }
@@ -296,7 +298,8 @@ impl<'a> IncrementalTicker<'a> {
                 if let Some(atom) = atom {
                     if !self.watching[id.index()] {
                         self.watching[id.index()] = true;
-                        self.watchers[atom].push(id);
+                        self.next_watcher[id.index()] = self.first_watcher[atom];
+                        self.first_watcher[atom] = id.0;
                     }
                 }
                 let outcome = if holds { Outcome::Success } else { Outcome::Failure };
@@ -312,10 +315,9 @@ impl<'a> IncrementalTicker<'a> {
                 // children it never reached changed, so its status stands.
                 let start = match self.cache[id.index()] {
                     None => Some(0),
-                    Some(previous) => self.dirty_children[id.index()]
-                        .first()
-                        .map(|&position| position as usize)
-                        .filter(|&position| position <= previous.stop as usize),
+                    Some(previous) => Some(self.first_dirty_child[id.index()])
+                        .filter(|&position| position != NONE && position <= previous.stop)
+                        .map(|position| position as usize),
                 };
                 match start {
                     None => self.cache[id.index()].unwrap_or(CachedResult::new(
@@ -344,13 +346,12 @@ impl<'a> IncrementalTicker<'a> {
         if depth > 10_000 {
             return CachedResult::new(TickResult { outcome: Outcome::Failure, action: None }, 0);
         }
+        // Every child from `start` (the first changed one) is re-evaluated in order until one
+        // decides; a changed child past that one is dirty itself.
+        self.first_dirty_child[id.index()] = NONE;
         let mut position = start;
         while position < children.len() {
             let child = children[position];
-            let dirty = &mut self.dirty_children[id.index()];
-            if let Ok(at) = dirty.binary_search(&(position as u32)) {
-                dirty.remove(at);
-            }
             let child_result = self.evaluate(child, values, depth + 1);
             if child_result.outcome != continue_on {
                 return CachedResult { stop: position as u32, ..child_result };
@@ -376,6 +377,9 @@ pub struct NominalWorld<'a> {
     true_by_first_arg: LocalMap<(u32, u32), Vec<u32>>,
     /// Zobrist hash of `values`, to detect a repeated world state in constant time per change.
     hash: u128,
+    /// How many atoms are true: equal world states have equal counts, and a plan's states of
+    /// one count are close in time, so the states seen are kept by count (see `nominal_plan`).
+    true_count: u32,
 }
 
 fn zobrist_key(index: usize) -> u128 {
@@ -408,6 +412,7 @@ impl<'a> NominalWorld<'a> {
             true_by_condition: Vec::new(),
             true_by_first_arg: LocalMap::default(),
             hash: 0,
+            true_count: 0,
         };
         for atom in always {
             world.set(atom, true, &mut Vec::new());
@@ -419,12 +424,22 @@ impl<'a> NominalWorld<'a> {
         self.hash
     }
 
+    /// How many atoms are true.
+    pub fn true_count(&self) -> u32 {
+        self.true_count
+    }
+
     fn set(&mut self, atom: usize, value: bool, changed: &mut Vec<usize>) {
         if self.values[atom] == value {
             return;
         }
         self.values[atom] = value;
         self.hash ^= zobrist_key(atom);
+        if value {
+            self.true_count += 1;
+        } else {
+            self.true_count -= 1;
+        }
         let condition = self.atoms.atoms[atom].condition.0;
         if self.true_by_condition.len() <= condition as usize {
             self.true_by_condition.resize_with(condition as usize + 1, BTreeSet::new);
@@ -530,8 +545,10 @@ pub fn nominal_plan(bt: &Bt, model: &Model) -> NominalPlan {
     let mut world = NominalWorld::new(model, bt, &atoms);
     let mut ticker = IncrementalTicker::new(bt, &atoms);
     let bound = bt.len() * 4 + 16;
-    let mut seen: HashSet<u128> = HashSet::default();
-    seen.insert(world.hash());
+    // World hashes seen, bucketed by the number of true atoms: the lookups stay among recent
+    // states, where one hash set over every state of a long plan misses the cache each step.
+    let mut seen: LocalMap<u128, ()> = LocalMap::default();
+    seen.insert_new(Some(world.true_count()), world.hash(), ());
     let mut steps = Vec::new();
     loop {
         let tick = ticker.tick(&world.values);
@@ -546,9 +563,11 @@ pub fn nominal_plan(bt: &Bt, model: &Model) -> NominalPlan {
         for atom in world.apply(bt, action) {
             ticker.atom_changed(atom);
         }
-        if !seen.insert(world.hash()) {
+        let (bucket, hash) = (Some(world.true_count()), world.hash());
+        if seen.get(bucket, &hash).is_some() {
             return NominalPlan { steps, end: PlanEnd::Repeats };
         }
+        seen.insert_new(bucket, hash, ());
         steps.push(action);
     }
 }
