@@ -87,12 +87,14 @@ pub struct Container {
     /// Whether the container's name ([`Hfsm::container_name`]) ends in `#id`: always for a
     /// control container, for a leaf when an earlier leaf has the same name.
     pub numbered: bool,
-    pub children: Vec<ContainerId>,
+    /// Boxed slices, not vectors: a container is written once, and 140k of them at 10k goals
+    /// are smaller without a capacity each.
+    pub children: Box<[ContainerId]>,
     pub parent: Option<ContainerId>,
     /// For control containers: every (child, outcome) pair the child can report, sorted by
     /// child position, then Running/Success/Failure. Empty for leaves. Execution enters child 0
     /// first.
-    pub wiring: Vec<Wire>,
+    pub wiring: Box<[Wire]>,
     /// The BT node this container mimics.
     pub bt_node: NodeId,
     pub span: Span,

@@ -48,14 +48,19 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, mut keys: NameKeys) -> Hfsm {
         // Only leaves are counted: a control's name carries its unique index, and a leaf's never
         // contains `#` (names are identifiers), so the two never collide.
         let numbered = key.is_none_or(|key| name_uses.record(key).is_some());
-        let mut wiring = Vec::with_capacity(if kind.is_leaf() { 0 } else { 3 * node.children.len() });
+        // The outcomes each child can report (a Condition never reports Running); the wiring
+        // is sized exactly, so boxing it does not reallocate.
+        let outcomes_of = |child: &NodeId| -> &[Outcome] {
+            match bt.node(*child).kind {
+                NodeKind::Condition(_) => &[Outcome::Success, Outcome::Failure],
+                _ => &Outcome::ALL,
+            }
+        };
+        let wires = if kind.is_leaf() { 0 } else { node.children.iter().map(|c| outcomes_of(c).len()).sum() };
+        let mut wiring = Vec::with_capacity(wires);
         if !kind.is_leaf() {
             for (position, child) in node.children.iter().enumerate() {
-                let child_kind = &bt.node(*child).kind;
-                let outcomes: &[Outcome] = match child_kind {
-                    NodeKind::Condition(_) => &[Outcome::Success, Outcome::Failure],
-                    _ => &Outcome::ALL,
-                };
+                let outcomes = outcomes_of(child);
                 for &outcome in outcomes {
                     let target = wire_target(&kind, position, node.children.len(), outcome);
                     wiring.push(Wire { child: position as u32, outcome, target });
@@ -66,8 +71,8 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, mut keys: NameKeys) -> Hfsm {
             kind,
             numbered,
             children: node.children.iter().map(|c| ContainerId(c.0)).collect(),
+            wiring: wiring.into_boxed_slice(),
             parent: node.parent.map(|p| ContainerId(p.0)),
-            wiring,
             bt_node: NodeId(index as u32),
             span: node.span,
         });
