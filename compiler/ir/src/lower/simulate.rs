@@ -204,13 +204,6 @@ const NONE: u32 = u32::MAX;
 
 impl<'a> IncrementalTicker<'a> {
     pub fn new(bt: &'a Bt, atoms: &AtomTable) -> IncrementalTicker<'a> {
-        let n = bt.len();
-        let mut position_in_parent = vec![0u32; n];
-        for node in &bt.nodes {
-            for (position, child) in node.children.iter().enumerate() {
-                position_in_parent[child.index()] = position as u32;
-            }
-        }
         // The table remembers the atom of each node it read; a table of another tree is looked up.
         let atom_of_node = bt
             .nodes
@@ -224,6 +217,19 @@ impl<'a> IncrementalTicker<'a> {
                 _ => NO_ATOM,
             })
             .collect();
+        IncrementalTicker::with_atom_of_node(bt, atoms.len(), atom_of_node)
+    }
+
+    /// A ticker with the atom index of each node already known (`AtomTable::of_node` of a
+    /// table built from `bt` itself: no atom is compared or looked up again).
+    fn with_atom_of_node(bt: &'a Bt, atoms: usize, atom_of_node: Vec<u32>) -> IncrementalTicker<'a> {
+        let n = bt.len();
+        let mut position_in_parent = vec![0u32; n];
+        for node in &bt.nodes {
+            for (position, child) in node.children.iter().enumerate() {
+                position_in_parent[child.index()] = position as u32;
+            }
+        }
         IncrementalTicker {
             bt,
             atom_of_node,
@@ -231,7 +237,7 @@ impl<'a> IncrementalTicker<'a> {
             cache: vec![None; n],
             dirty: vec![true; n],
             first_dirty_child: vec![NONE; n],
-            first_watcher: vec![NONE; atoms.len()],
+            first_watcher: vec![NONE; atoms],
             next_watcher: vec![NONE; n],
             watching: vec![false; n],
         }
@@ -541,9 +547,11 @@ impl<'a> NominalWorld<'a> {
 /// and apply its effects, until the root succeeds or fails, the world repeats (chattering) or
 /// the step bound (4 steps per BT node, plus 16) is reached.
 pub fn nominal_plan(bt: &Bt, model: &Model) -> NominalPlan {
-    let atoms = AtomTable::of_bt(bt);
+    let mut atoms = AtomTable::of_bt(bt);
+    // The table was built from this tree: its atom per node is the ticker's as it is.
+    let atom_of_node = std::mem::take(&mut atoms.of_node);
+    let mut ticker = IncrementalTicker::with_atom_of_node(bt, atoms.len(), atom_of_node);
     let mut world = NominalWorld::new(model, bt, &atoms);
-    let mut ticker = IncrementalTicker::new(bt, &atoms);
     let bound = bt.len() * 4 + 16;
     // World hashes seen, bucketed by the number of true atoms: the lookups stay among recent
     // states, where one hash set over every state of a long plan misses the cache each step.
