@@ -84,9 +84,6 @@ pub struct Wire {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Container {
     pub kind: ContainerKind,
-    /// Whether the container's name ([`Hfsm::container_name`]) ends in `#id`: always for a
-    /// control container, for a leaf when an earlier leaf has the same name.
-    pub numbered: bool,
     /// Boxed slices, not vectors: a container is written once, and 140k of them at 10k goals
     /// are smaller without a capacity each.
     pub children: Box<[ContainerId]>,
@@ -176,27 +173,33 @@ impl Hfsm {
         &self.containers[id.index()]
     }
 
-    /// The container's name, unique within the HFSM: `Sequence#3`, `Fallback#0` for control
-    /// containers (the number is the container id), the atom or action for leaves
-    /// (`RobotAt(cube)`, `MoveTo(cube)`), with `#id` appended when a leaf's name repeats
-    /// ([`Container::numbered`]). Built on demand: only the emitters need names.
-    pub fn container_name(&self, model: &Model, id: ContainerId) -> String {
-        let container = self.container(id);
-        let mut name = match &container.kind {
-            ContainerKind::Sequence | ContainerKind::Fallback => container.kind.kind_name().to_string(),
-            ContainerKind::Condition(atom) => model.atom_name(atom),
-            ContainerKind::Action(action) => model.action_name(action),
-        };
-        if container.numbered {
-            use std::fmt::Write;
-            let _ = write!(name, "#{}", id.0);
-        }
-        name
-    }
-
-    /// Every container's name ([`Hfsm::container_name`]), in container order.
+    /// Every container's name, in container order, unique within the HFSM: `Sequence#3`,
+    /// `Fallback#0` for control containers (the number is the container id), the atom or
+    /// action for leaves (`RobotAt(cube)`, `MoveTo(cube)`), with `#id` appended when an
+    /// earlier leaf has the same name. Built on demand: only the emitters and GED's string
+    /// graph need names. (A control's name carries `#`, a leaf's never does: names are
+    /// identifiers, so the two never collide.)
     pub fn container_names(&self, model: &Model) -> Vec<String> {
-        (0..self.containers.len() as u32).map(|i| self.container_name(model, ContainerId(i))).collect()
+        use std::fmt::Write;
+        let mut leaf_names: crate::HashSet<String> = crate::HashSet::default();
+        let mut names = Vec::with_capacity(self.containers.len());
+        for (index, container) in self.containers.iter().enumerate() {
+            let mut name = match &container.kind {
+                ContainerKind::Sequence | ContainerKind::Fallback => {
+                    let mut name = container.kind.kind_name().to_string();
+                    let _ = write!(name, "#{index}");
+                    names.push(name);
+                    continue;
+                }
+                ContainerKind::Condition(atom) => model.atom_name(atom),
+                ContainerKind::Action(action) => model.action_name(action),
+            };
+            if !leaf_names.insert(name.clone()) {
+                let _ = write!(name, "#{index}");
+            }
+            names.push(name);
+        }
+        names
     }
 
     /// (vertices, edges) of the flattened multigraph ([`Hfsm::flat`]) without building it: one

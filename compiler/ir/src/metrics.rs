@@ -15,8 +15,7 @@ use crate::ged::{edit_script, fsm_ged_with_keys, ged, GedBounds, GedOptions, Gra
 use crate::hfsm::Hfsm;
 use crate::lower::names::{NameClasses, NameKeys};
 use crate::lower::{
-    lower_fsm, lower_fsm_with_keys, lower_hfsm, lower_hfsm_with_keys, lower_seq_fsm, lower_seq_fsm_with_keys,
-    nominal_plan,
+    lower_fsm, lower_fsm_with_keys, lower_hfsm, lower_seq_fsm, lower_seq_fsm_with_keys, nominal_plan,
 };
 use crate::model::Model;
 use crate::HashSet;
@@ -143,7 +142,7 @@ impl CompiledTargets {
         CompiledTargets {
             fsm: lower_fsm_with_keys(bt, model, plan.clone(), keys()),
             seq_fsm: lower_seq_fsm_with_keys(bt, model, plan, keys()),
-            hfsm: lower_hfsm_with_keys(bt, keys()),
+            hfsm: lower_hfsm(bt, model),
             classes,
         }
     }

@@ -611,3 +611,33 @@ fn flat_hfsm_edges_follow_the_wiring() {
         assert!(outcome_edges > hfsm.containers.len(), "{}", case.name);
     }
 }
+
+/// HFSM container names (built on demand) are unique: a control's is its kind and id, a leaf's
+/// its atom or action, numbered with its id exactly when an earlier leaf has the same name.
+#[test]
+fn hfsm_container_names_are_unique_and_number_repeated_leaves() {
+    use policyc_ir::hfsm::ContainerKind;
+    let cases = [fetch_case(Step::RechargeDock), five_cubes_case(4, true), common::many_goals_case(30, true)];
+    let mut repeated = 0;
+    for case in &cases {
+        let hfsm = lower_hfsm(&case.bt, &case.model);
+        let names = hfsm.container_names(&case.model);
+        assert_eq!(names.len(), hfsm.containers.len(), "{}", case.name);
+        let mut seen_leaves = std::collections::HashSet::new();
+        for (index, (container, name)) in hfsm.containers.iter().zip(&names).enumerate() {
+            let base = match &container.kind {
+                ContainerKind::Sequence => "Sequence".to_string(),
+                ContainerKind::Fallback => "Fallback".to_string(),
+                ContainerKind::Condition(atom) => case.model.atom_name(atom),
+                ContainerKind::Action(action) => case.model.action_name(action),
+            };
+            let numbered = !container.kind.is_leaf() || !seen_leaves.insert(base.clone());
+            repeated += usize::from(numbered && container.kind.is_leaf());
+            let expected = if numbered { format!("{base}#{index}") } else { base };
+            assert_eq!(name, &expected, "{}", case.name);
+        }
+        let unique: std::collections::HashSet<&String> = names.iter().collect();
+        assert_eq!(unique.len(), names.len(), "{}", case.name);
+    }
+    assert!(repeated > 0, "some leaf name repeats");
+}

@@ -421,6 +421,7 @@ pub fn hfsm_dot(hfsm: &Hfsm, model: &Model) -> String {
 
 /// The HFSM as JSON (schema in the module documentation).
 pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
+    let names = hfsm.container_names(model);
     let containers: Vec<Value> = hfsm
         .containers
         .iter()
@@ -428,7 +429,7 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
         .map(|(index, c)| {
             let mut entry = json!({
                 "id": index,
-                "name": hfsm.container_name(model, crate::hfsm::ContainerId(index as u32)),
+                "name": names[index],
                 "kind": c.kind.kind_name().to_lowercase(),
                 "children": c.children.iter().map(|x| x.0).collect::<Vec<_>>(),
                 "wiring": c.wiring.iter().map(|w| json!({

@@ -5,8 +5,6 @@ use crate::bt::{Bt, NodeId, NodeKind};
 use crate::hfsm::{Container, ContainerId, ContainerKind, Hfsm, Outcome, Wire, WireTarget};
 use crate::model::Model;
 
-use super::names::{NameKeys, NameUses};
-
 /// Where the outcome of child `position` of a container of `kind` with `len` children leads:
 /// a Sequence continues on Success, a Fallback on Failure; anything else (and the last child's
 /// continuing outcome) is the container's own outcome.
@@ -22,17 +20,11 @@ fn wire_target(kind: &ContainerKind, position: usize, len: usize, outcome: Outco
     }
 }
 
-/// Lower a BT to the HFSM: one container per BT node, in the BT's order.
-pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
-    lower_hfsm_with_keys(bt, NameKeys::new(model))
-}
-
-/// [`lower_hfsm`] with name classes computed once for several lowerings.
-pub(crate) fn lower_hfsm_with_keys(bt: &Bt, mut keys: NameKeys) -> Hfsm {
+/// Lower a BT to the HFSM: one container per BT node, in the BT's order. (Names, which need
+/// the model, are built by [`Hfsm::container_names`] when an emitter asks.)
+pub fn lower_hfsm(bt: &Bt, _model: &Model) -> Hfsm {
     let n = bt.len();
     let mut containers: Vec<Container> = Vec::with_capacity(n);
-    // Uses of each leaf name so far, keyed without building the name twice.
-    let mut name_uses = NameUses::with_capacity(n);
     for (index, node) in bt.nodes.iter().enumerate() {
         let kind = match &node.kind {
             NodeKind::Sequence => ContainerKind::Sequence,
@@ -40,14 +32,6 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, mut keys: NameKeys) -> Hfsm {
             NodeKind::Condition(atom) => ContainerKind::Condition(atom.clone()),
             NodeKind::Action(action) => ContainerKind::Action(action.clone()),
         };
-        let key = match &kind {
-            ContainerKind::Sequence | ContainerKind::Fallback => None,
-            ContainerKind::Condition(atom) => Some(keys.atom(atom)),
-            ContainerKind::Action(action) => Some(keys.action(action)),
-        };
-        // Only leaves are counted: a control's name carries its unique index, and a leaf's never
-        // contains `#` (names are identifiers), so the two never collide.
-        let numbered = key.is_none_or(|key| name_uses.record(key).is_some());
         // The outcomes each child can report (a Condition never reports Running); the wiring
         // is sized exactly, so boxing it does not reallocate.
         let outcomes_of = |child: &NodeId| -> &[Outcome] {
@@ -69,7 +53,6 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, mut keys: NameKeys) -> Hfsm {
         }
         containers.push(Container {
             kind,
-            numbered,
             children: node.children.iter().map(|c| ContainerId(c.0)).collect(),
             wiring: wiring.into_boxed_slice(),
             parent: node.parent.map(|p| ContainerId(p.0)),

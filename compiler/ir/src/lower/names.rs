@@ -1,12 +1,12 @@
-//! Compact keys for applied names (`MoveTo(cube)`, `ObjectAt(cube, delivery)`): two names are
-//! equal strings exactly when their keys are equal, so the lowerings can find repeated state and
-//! container names, and GED can intern labels, without building and hashing the strings.
+//! Compact keys for applied names (`MoveTo(cube)`, `Place(cube, delivery)`): two names are
+//! equal strings exactly when their keys are equal, so the FSM lowerings can find repeated state
+//! names, and GED can intern labels, without building and hashing the strings.
 //!
-//! A name is its head (a condition's or skill's name, or a fixed word like `SELECTOR`) and its
+//! A name is its head (a skill's name, or a fixed word like `SELECTOR`) and its
 //! arguments' entity names. Heads and entities are replaced by the class of their name (ids of
 //! equal names share a class), so even a model with duplicate names keys exactly as its strings.
 
-use crate::model::{EntityId, GroundAction, GroundAtom, Model};
+use crate::model::{EntityId, GroundAction, Model};
 use crate::HashMap;
 
 /// The key of one applied name. Names of up to two arguments are packed into integers.
@@ -39,13 +39,12 @@ impl Word {
     }
 }
 
-/// The name class of every head (condition, skill, fixed word) and entity of one model: ids
+/// The name class of every head (skill, fixed word) and entity of one model: ids
 /// whose names are equal share a class. Computed once, front to back, and shared by the
 /// lowerings of one compilation (hashing 20k entity names in each lowering, in the random order
 /// a tree visits them, costs more than the lookups it serves).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct NameClasses {
-    condition: Vec<u32>,
     skill: Vec<u32>,
     entity: Vec<u32>,
     words: [u32; 4],
@@ -58,13 +57,12 @@ impl NameClasses {
             *by_name.entry(name).or_insert(next)
         }
         let mut heads: HashMap<&str, u32> = HashMap::default();
-        let condition = model.conditions.iter().map(|c| class(&mut heads, c.name.as_str())).collect();
         let skill = model.skills.iter().map(|s| class(&mut heads, s.name.as_str())).collect();
         let words = Word::ALL.map(|word| class(&mut heads, word.text()));
         let mut entities: HashMap<&str, u32> =
             HashMap::with_capacity_and_hasher(model.entities.len(), Default::default());
         let entity = model.entities.iter().map(|e| class(&mut entities, e.name.as_str())).collect();
-        NameClasses { condition, skill, entity, words }
+        NameClasses { skill, entity, words }
     }
 }
 
@@ -92,11 +90,6 @@ impl<'a> NameKeys<'a> {
     pub(crate) fn word(&mut self, word: Word) -> NameKey {
         let head = self.classes.words[Word::ALL.iter().position(|&w| w == word).unwrap_or(0)];
         NameKey::Short { head, arity: 0, args: 0 }
-    }
-
-    pub(crate) fn atom(&mut self, atom: &GroundAtom) -> NameKey {
-        let head = class_at(&self.classes.condition, atom.condition.index());
-        self.applied(head, &atom.args)
     }
 
     pub(crate) fn action(&mut self, action: &GroundAction) -> NameKey {
