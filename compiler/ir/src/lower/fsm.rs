@@ -82,23 +82,32 @@ impl<'a> StateTable<'a> {
     }
 }
 
-/// Alternatives of each Fallback's primary achiever: primary Action node → later Action nodes.
-fn alternatives_by_primary(bt: &Bt) -> HashMap<NodeId, Vec<NodeId>> {
-    let mut out: HashMap<NodeId, Vec<NodeId>> = HashMap::default();
-    for node in &bt.nodes {
-        if node.kind != NodeKind::Fallback {
-            continue;
-        }
-        // Most Fallbacks have one achiever: collecting the rest allocates only when there are any.
-        let mut achievers = node.children.iter().filter_map(|&c| body_action(bt, c));
-        if let Some(primary) = achievers.next() {
-            let rest: Vec<NodeId> = achievers.collect();
-            if !rest.is_empty() {
-                out.insert(primary, rest);
-            }
-        }
+/// The achievers (body actions of its children, in order) of a Fallback node after the first
+/// one, its primary.
+fn later_achievers(bt: &Bt, fallback: NodeId) -> impl Iterator<Item = NodeId> + '_ {
+    bt.node(fallback).children.iter().filter_map(|&c| body_action(bt, c)).skip(1)
+}
+
+/// The alternatives of `action` when it is a Fallback's primary achiever (the Fallback's later
+/// achievers), else none. Found from the node up (its Fallback is its parent, or its parent
+/// Sequence's parent), so no pass over the whole tree is needed.
+fn alternatives_of(bt: &Bt, action: NodeId) -> Vec<NodeId> {
+    let Some(parent) = bt.node(action).parent else {
+        return Vec::new();
+    };
+    let fallback = match bt.node(parent).kind {
+        NodeKind::Fallback => Some(parent),
+        NodeKind::Sequence => bt.node(parent).parent.filter(|&g| bt.node(g).kind == NodeKind::Fallback),
+        _ => None,
+    };
+    let Some(fallback) = fallback else {
+        return Vec::new();
+    };
+    let mut achievers = bt.node(fallback).children.iter().filter_map(|&c| body_action(bt, c));
+    if achievers.next() != Some(action) {
+        return Vec::new();
     }
-    out
+    achievers.collect()
 }
 
 /// Where a state's Success and Failure lead, before alternatives are wired in.
@@ -141,7 +150,6 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
 /// [`lower_fsm_with_plan`] with name classes computed once for several lowerings.
 pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, keys: NameKeys) -> Fsm {
     let reach = ReachFormulas::of_bt(bt);
-    let alternatives = alternatives_by_primary(bt);
     // Steps, a few alternatives, recovery and connected states, SELECTOR and SUCCESS.
     let mut table = StateTable::new(bt, model, keys, plan.steps.len() + plan.steps.len() / 4 + 16);
     if bt.is_empty() {
@@ -165,7 +173,7 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
         let id = table.add(kind, node);
         let mut chain = Vec::new();
         let mut primary = id;
-        for &alternative in alternatives.get(&node).map(Vec::as_slice).unwrap_or(&[]) {
+        for alternative in alternatives_of(bt, node) {
             let Some(action) = action_of(bt, alternative) else { continue };
             let alt = table.add(StateKind::Alternative { action: action.clone(), primary }, alternative);
             chain.push(alt);
@@ -187,19 +195,27 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
     let recovery_from = steps.len();
     // BT nodes that already have a state (or are run by connected states): one flag per node.
     let mut covered = vec![false; bt.len()];
-    let mut cover = |node: NodeId| {
+    fn cover(covered: &mut [bool], node: NodeId) {
         if let Some(flag) = covered.get_mut(node.index()) {
             *flag = true;
         }
-    };
-    plan.steps.iter().copied().for_each(&mut cover);
-    for goal in bt.goals.iter().filter(|g| g.kind == GoalKind::Always) {
-        bt.descendants(goal.subtree).into_iter().for_each(&mut cover);
     }
-    alternatives.values().flatten().copied().for_each(&mut cover);
+    plan.steps.iter().for_each(|&node| cover(&mut covered, node));
+    for goal in bt.goals.iter().filter(|g| g.kind == GoalKind::Always) {
+        bt.descendants(goal.subtree).into_iter().for_each(|node| cover(&mut covered, node));
+    }
     for (index, node) in bt.nodes.iter().enumerate() {
         let id = NodeId(index as u32);
-        let NodeKind::Action(action) = &node.kind else { continue };
+        let action = match &node.kind {
+            NodeKind::Action(action) => action,
+            // A Fallback's later achievers run as alternatives: they come after it in
+            // pre-order, so covering them here is in time.
+            NodeKind::Fallback => {
+                later_achievers(bt, id).for_each(|node| cover(&mut covered, node));
+                continue;
+            }
+            _ => continue,
+        };
         if covered[index] {
             continue;
         }
