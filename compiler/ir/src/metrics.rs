@@ -15,8 +15,7 @@ use crate::ged::{edit_script, fsm_ged_with_keys, ged, GedBounds, GedOptions, Gra
 use crate::hfsm::Hfsm;
 use crate::lower::names::{NameClasses, NameKeys};
 use crate::lower::{
-    lower_fsm, lower_fsm_with_keys, lower_hfsm, lower_hfsm_with_keys, lower_seq_fsm, lower_seq_fsm_with_keys,
-    nominal_plan,
+    lower_fsm, lower_fsm_with_keys, lower_hfsm, lower_seq_fsm, lower_seq_fsm_with_keys, nominal_plan,
 };
 use crate::model::Model;
 use crate::HashSet;
@@ -120,7 +119,8 @@ pub fn fsm_metrics(fsm: &Fsm) -> Metrics {
 
 /// Counted on the flattened multigraph.
 pub fn hfsm_metrics(hfsm: &Hfsm) -> Metrics {
-    Metrics::of_state_graph(hfsm.flat.graph.node_count() as u64, hfsm.flat.graph.edge_count() as u64)
+    let (vertices, edges) = hfsm.flat_counts();
+    Metrics::of_state_graph(vertices as u64, edges as u64)
 }
 
 /// Every target of one task, lowered once.
@@ -142,7 +142,7 @@ impl CompiledTargets {
         CompiledTargets {
             fsm: lower_fsm_with_keys(bt, model, plan.clone(), keys()),
             seq_fsm: lower_seq_fsm_with_keys(bt, model, plan, keys()),
-            hfsm: lower_hfsm_with_keys(bt, model, keys()),
+            hfsm: lower_hfsm(bt, model),
             classes,
         }
     }

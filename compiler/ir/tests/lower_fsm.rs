@@ -232,7 +232,9 @@ fn sequential_fsm_of_the_baseline() {
 fn hfsm_of_the_baseline_wires_like_the_bt() {
     let (bt, model) = hand_built_baseline();
     let hfsm = lower_hfsm(&bt, &model);
-    assert_eq!((hfsm.flat.graph.node_count(), hfsm.flat.graph.edge_count()), (17, 44));
+    let flat = hfsm.flat();
+    assert_eq!((flat.graph.node_count(), flat.graph.edge_count()), (17, 44));
+    assert_eq!(hfsm.flat_counts(), (17, 44));
     // Sequence#2: InHand fallback's Success → next child, Failure/Running → exit.
     let sequence = hfsm.container(policyc_ir::hfsm::ContainerId(2));
     use policyc_ir::hfsm::WireTarget::{Child, Exit};
@@ -467,58 +469,66 @@ fn metrics_scaling_probe() {
     }
 }
 
-/// The benchmark's body at one size (`POLICYC_PROBE_GOALS`, default 1000), phase by phase, run
-/// `POLICYC_PROBE_RUNS` times (default 3): for comparing sizes under valgrind or `perf`.
+/// The benchmark's body phase by phase, at each size of `POLICYC_PROBE_GOALS` (comma-separated,
+/// default 1000), the sizes' runs interleaved, `POLICYC_PROBE_RUNS` times (default 3): for
+/// comparing sizes under valgrind or `perf`, or on a busy machine (the fastest run per phase).
 #[test]
-#[ignore = "timing probe; run with --release -- --ignored --nocapture"]
+#[ignore]
 fn single_size_probe() {
     use policyc_ir::ged::{fsm_ged, GedOptions};
     use policyc_ir::lower::lower_fsm_with_plan;
     use policyc_ir::metrics::{fsm_metrics, hfsm_metrics};
-    let env =
-        |name: &str, default: usize| std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default);
-    let goals = env("POLICYC_PROBE_GOALS", 1000);
-    let case = common::many_goals_case(goals, false);
-    // The fastest of the runs, per phase: robust against other work on the machine.
-    let mut best: Vec<(&'static str, std::time::Duration)> = Vec::new();
-    for _ in 0..env("POLICYC_PROBE_RUNS", 3) {
-        let mut times = Vec::new();
-        let mut t = std::time::Instant::now();
-        let mut lap = |name: &'static str| {
-            times.push((name, t.elapsed()));
-            t = std::time::Instant::now();
-        };
-        let plan = nominal_plan(&case.bt, &case.model);
-        lap("plan");
-        let fsm = lower_fsm_with_plan(&case.bt, &case.model, plan);
-        lap("fsm");
-        let seq = lower_seq_fsm(&case.bt, &case.model);
-        lap("seq (with plan)");
-        let hfsm = lower_hfsm(&case.bt, &case.model);
-        lap("hfsm");
-        let counts = (fsm_metrics(&fsm), fsm_metrics(&seq), hfsm_metrics(&hfsm));
-        lap("counts");
-        let effort = fsm_ged(&seq, &fsm, &case.model, GedOptions::unlabeled());
-        lap("effort");
-        drop((fsm, seq, hfsm));
-        lap("drop");
-        assert_eq!((effort.bounds.ged, counts.0.edges), (12 * goals as u64 + 3, 16 * goals as u64 + 2));
-        if best.is_empty() {
-            best = times;
-        } else {
-            for (slot, (_, time)) in best.iter_mut().zip(times) {
-                slot.1 = slot.1.min(time);
+    let var = |name: &str| std::env::var(name).ok();
+    let sizes: Vec<usize> = var("POLICYC_PROBE_GOALS")
+        .map(|s| s.split(',').filter_map(|g| g.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![1000]);
+    let runs = var("POLICYC_PROBE_RUNS").and_then(|s| s.parse().ok()).unwrap_or(3);
+    let cases: Vec<_> = sizes.iter().map(|&goals| common::many_goals_case(goals, false)).collect();
+    // The fastest of the runs, per size and phase: robust against other work on the machine.
+    let mut best: Vec<Vec<(&'static str, std::time::Duration)>> = vec![Vec::new(); sizes.len()];
+    for _ in 0..runs {
+        for ((&goals, case), best) in sizes.iter().zip(&cases).zip(&mut best) {
+            let mut times = Vec::new();
+            let mut t = std::time::Instant::now();
+            let mut lap = |name: &'static str| {
+                times.push((name, t.elapsed()));
+                t = std::time::Instant::now();
+            };
+            let plan = nominal_plan(&case.bt, &case.model);
+            lap("plan");
+            let fsm = lower_fsm_with_plan(&case.bt, &case.model, plan);
+            lap("fsm");
+            let seq = lower_seq_fsm(&case.bt, &case.model);
+            lap("seq (with plan)");
+            let hfsm = lower_hfsm(&case.bt, &case.model);
+            lap("hfsm");
+            let counts = (fsm_metrics(&fsm), fsm_metrics(&seq), hfsm_metrics(&hfsm));
+            lap("counts");
+            let effort = fsm_ged(&seq, &fsm, &case.model, GedOptions::unlabeled());
+            lap("effort");
+            drop((fsm, seq, hfsm));
+            lap("drop");
+            assert_eq!((effort.bounds.ged, counts.0.edges), (12 * goals as u64 + 3, 16 * goals as u64 + 2));
+            if best.is_empty() {
+                *best = times;
+            } else {
+                for (slot, (_, time)) in best.iter_mut().zip(times) {
+                    slot.1 = slot.1.min(time);
+                }
             }
         }
     }
-    let total: std::time::Duration = best.iter().map(|(_, d)| *d).sum();
-    let per_goal = |d: std::time::Duration| d.as_nanos() as f64 / goals as f64;
-    let phases: Vec<String> = best.iter().map(|(name, d)| format!("{name} {:.0}", per_goal(*d))).collect();
-    eprintln!(
-        "{goals} goals, fastest run per phase, ns/goal: total {:.0}: {}",
-        per_goal(total),
-        phases.join(", ")
-    );
+    for (&goals, best) in sizes.iter().zip(&best) {
+        let total: std::time::Duration = best.iter().map(|(_, d)| *d).sum();
+        let per_goal = |d: std::time::Duration| d.as_nanos() as f64 / goals as f64;
+        let phases: Vec<String> =
+            best.iter().map(|(name, d)| format!("{name} {:.0}", per_goal(*d))).collect();
+        eprintln!(
+            "{goals} goals, fastest run per phase, ns/goal: total {:.0}: {}",
+            per_goal(total),
+            phases.join(", ")
+        );
+    }
 }
 
 /// The effort's GED on FSMs directly equals the GED of their string graphs (the same bounds,
@@ -576,7 +586,9 @@ fn flat_hfsm_edges_follow_the_wiring() {
     let cases = [fetch_case(Step::RechargeDock), five_cubes_case(4, true), common::many_goals_case(30, true)];
     for case in &cases {
         let hfsm: Hfsm = lower_hfsm(&case.bt, &case.model);
-        let graph = &hfsm.flat.graph;
+        let flat = hfsm.flat();
+        let graph = &flat.graph;
+        assert_eq!(hfsm.flat_counts(), (graph.node_count(), graph.edge_count()), "{}", case.name);
         let mut outcome_edges = 0;
         for edge in graph.edge_indices() {
             let FlatEdgeKind::Outcome(outcome) = graph[edge].kind else { continue };
@@ -588,7 +600,7 @@ fn flat_hfsm_edges_follow_the_wiring() {
                     let siblings = &hfsm.container(parent).children;
                     let position = siblings.iter().position(|&c| c == id).expect("a child of its parent");
                     match hfsm.container(parent).maybe_wire(position, outcome) {
-                        Some(WireTarget::Child(next)) => FlatVertex::Container(siblings[next]),
+                        Some(WireTarget::Child(next)) => FlatVertex::Container(siblings[next as usize]),
                         _ => FlatVertex::Container(parent),
                     }
                 }
@@ -598,4 +610,34 @@ fn flat_hfsm_edges_follow_the_wiring() {
         }
         assert!(outcome_edges > hfsm.containers.len(), "{}", case.name);
     }
+}
+
+/// HFSM container names (built on demand) are unique: a control's is its kind and id, a leaf's
+/// its atom or action, numbered with its id exactly when an earlier leaf has the same name.
+#[test]
+fn hfsm_container_names_are_unique_and_number_repeated_leaves() {
+    use policyc_ir::hfsm::ContainerKind;
+    let cases = [fetch_case(Step::RechargeDock), five_cubes_case(4, true), common::many_goals_case(30, true)];
+    let mut repeated = 0;
+    for case in &cases {
+        let hfsm = lower_hfsm(&case.bt, &case.model);
+        let names = hfsm.container_names(&case.model);
+        assert_eq!(names.len(), hfsm.containers.len(), "{}", case.name);
+        let mut seen_leaves = std::collections::HashSet::new();
+        for (index, (container, name)) in hfsm.containers.iter().zip(&names).enumerate() {
+            let base = match &container.kind {
+                ContainerKind::Sequence => "Sequence".to_string(),
+                ContainerKind::Fallback => "Fallback".to_string(),
+                ContainerKind::Condition(atom) => case.model.atom_name(atom),
+                ContainerKind::Action(action) => case.model.action_name(action),
+            };
+            let numbered = !container.kind.is_leaf() || !seen_leaves.insert(base.clone());
+            repeated += usize::from(numbered && container.kind.is_leaf());
+            let expected = if numbered { format!("{base}#{index}") } else { base };
+            assert_eq!(name, &expected, "{}", case.name);
+        }
+        let unique: std::collections::HashSet<&String> = names.iter().collect();
+        assert_eq!(unique.len(), names.len(), "{}", case.name);
+    }
+    assert!(repeated > 0, "some leaf name repeats");
 }

@@ -337,30 +337,32 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
 
 /// The container tree, indented, with each control container's wiring.
 pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
-    let graph = &hfsm.flat.graph;
+    let (vertices, edges) = hfsm.flat_counts();
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "hfsm {}: {} containers; flattened graph {} vertices, {} edges",
+        "hfsm {}: {} containers; flattened graph {vertices} vertices, {edges} edges",
         hfsm.task,
         hfsm.containers.len(),
-        graph.node_count(),
-        graph.edge_count()
     );
+    let names = hfsm.container_names(model);
     // Pre-order with depth (iterative).
     let mut stack = vec![(crate::hfsm::Hfsm::ROOT, 0usize)];
     while let Some((id, depth)) = stack.pop() {
         let Some(container) = hfsm.containers.get(id.index()) else { continue };
         let indent = "  ".repeat(depth);
-        let _ = writeln!(out, "{indent}{} [{}]", container.name, hfsm.container_label(model, id));
+        let name = &names[id.index()];
+        let _ = writeln!(out, "{indent}{name} [{}]", hfsm.container_label(model, id));
         for wire in &container.wiring {
-            let child = container.children.get(wire.child).map_or("?", |c| hfsm.container(*c).name.as_str());
+            let child =
+                container.children.get(wire.child as usize).map_or("?", |c| names[c.index()].as_str());
             let target = match wire.target {
-                WireTarget::Child(next) => {
-                    container.children.get(next).map_or("?".to_string(), |c| hfsm.container(*c).name.clone())
-                }
+                WireTarget::Child(next) => container
+                    .children
+                    .get(next as usize)
+                    .map_or("?".to_string(), |c| names[c.index()].clone()),
                 WireTarget::Exit(outcome) => {
-                    format!("{} of {}", outcome.name().to_uppercase(), container.name)
+                    format!("{} of {name}", outcome.name().to_uppercase())
                 }
             };
             let _ = writeln!(out, "{indent}  | {child} {} -> {target}", wire.outcome.name());
@@ -374,9 +376,11 @@ pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
 
 /// Graphviz dot of the flattened multigraph, outcome edges coloured as in the paper.
 pub fn hfsm_dot(hfsm: &Hfsm, model: &Model) -> String {
-    let graph = &hfsm.flat.graph;
+    let flat = hfsm.flat();
+    let graph = &flat.graph;
+    let names = hfsm.container_names(model);
     let name_of = |vertex: FlatVertex| match vertex {
-        FlatVertex::Container(id) => hfsm.container(id).name.clone(),
+        FlatVertex::Container(id) => names[id.index()].clone(),
         FlatVertex::RootOutcome(outcome) => outcome.name().to_uppercase(),
     };
     let mut out = String::new();
@@ -417,6 +421,7 @@ pub fn hfsm_dot(hfsm: &Hfsm, model: &Model) -> String {
 
 /// The HFSM as JSON (schema in the module documentation).
 pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
+    let names = hfsm.container_names(model);
     let containers: Vec<Value> = hfsm
         .containers
         .iter()
@@ -424,7 +429,7 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
         .map(|(index, c)| {
             let mut entry = json!({
                 "id": index,
-                "name": c.name,
+                "name": names[index],
                 "kind": c.kind.kind_name().to_lowercase(),
                 "children": c.children.iter().map(|x| x.0).collect::<Vec<_>>(),
                 "wiring": c.wiring.iter().map(|w| json!({
@@ -446,18 +451,19 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
             entry
         })
         .collect();
+    let (flat_vertices, flat_edges) = hfsm.flat_counts();
     json!({
         "target": "hfsm",
         "task": hfsm.task,
         "containers": containers,
-        "flat": {"vertices": hfsm.flat.graph.node_count(), "edges": hfsm.flat.graph.edge_count()},
+        "flat": {"vertices": flat_vertices, "edges": flat_edges},
     })
 }
 
 /// W3C SCXML 1.0 of the HFSM: one nested `<state>` per container.
 pub fn hfsm_scxml(hfsm: &Hfsm, model: &Model) -> String {
     let mut ids = XmlIds::new();
-    let container_ids: Vec<String> = hfsm.containers.iter().map(|c| ids.make(&c.name)).collect();
+    let container_ids: Vec<String> = hfsm.container_names(model).iter().map(|name| ids.make(name)).collect();
     let outcome_ids: Vec<[String; 3]> = container_ids
         .iter()
         .map(|id| Outcome::ALL.map(|o| ids.make(&format!("{id}.{}", o.name()))))
@@ -547,7 +553,7 @@ pub fn hfsm_scxml(hfsm: &Hfsm, model: &Model) -> String {
                         for &outcome in container.kind.outcomes() {
                             let target = match parent_container.maybe_wire(position, outcome) {
                                 Some(WireTarget::Child(next)) => {
-                                    container_ids[parent_container.children[next].index()].clone()
+                                    container_ids[parent_container.children[next as usize].index()].clone()
                                 }
                                 Some(WireTarget::Exit(exit)) => {
                                     outcome_ids[parent.index()][outcome_position(exit)].clone()

@@ -1,16 +1,9 @@
-//! BT → HFSM (SPEC §3.4): one container per BT node, wired as the BT semantics say, and the
-//! flattened multigraph the paper counts.
-
-use petgraph::graph::{DiGraph, NodeIndex};
+//! BT → HFSM (SPEC §3.4): one container per BT node, wired as the BT semantics say (the
+//! flattened multigraph the paper counts is built on demand, [`Hfsm::flat`]).
 
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::hfsm::{
-    Container, ContainerId, ContainerKind, FlatEdge, FlatEdgeKind, FlatHfsm, FlatVertex, Hfsm, Outcome, Wire,
-    WireTarget,
-};
+use crate::hfsm::{Container, ContainerId, ContainerKind, Hfsm, Outcome, Wire, WireTarget};
 use crate::model::Model;
-
-use super::names::{NameKeys, NameUses};
 
 /// Where the outcome of child `position` of a container of `kind` with `len` children leads:
 /// a Sequence continues on Success, a Fallback on Failure; anything else (and the last child's
@@ -21,39 +14,17 @@ fn wire_target(kind: &ContainerKind, position: usize, len: usize, outcome: Outco
         _ => Outcome::Failure,
     };
     if outcome == continue_on && position + 1 < len {
-        WireTarget::Child(position + 1)
+        WireTarget::Child(position as u32 + 1)
     } else {
         WireTarget::Exit(outcome)
     }
 }
 
-/// Lower a BT to the HFSM: containers and, in the same pass over the tree, the flattened graph
-/// (the paper's graph view, SPEC §3.4 graph convention).
-pub fn lower_hfsm(bt: &Bt, model: &Model) -> Hfsm {
-    lower_hfsm_with_keys(bt, model, NameKeys::new(model))
-}
-
-/// [`lower_hfsm`] with name classes computed once for several lowerings.
-pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -> Hfsm {
+/// Lower a BT to the HFSM: one container per BT node, in the BT's order. (Names, which need
+/// the model, are built by [`Hfsm::container_names`] when an emitter asks.)
+pub fn lower_hfsm(bt: &Bt, _model: &Model) -> Hfsm {
     let n = bt.len();
     let mut containers: Vec<Container> = Vec::with_capacity(n);
-    // Uses of each leaf name so far, keyed without building the name twice.
-    let mut name_uses = NameUses::with_capacity(n);
-    // Vertices first: container `i` is vertex `i`, then the root's three outcomes. At most one
-    // entry edge and three outcome edges per container.
-    let mut graph: DiGraph<FlatVertex, FlatEdge> = DiGraph::with_capacity(n + Outcome::ALL.len(), 4 * n);
-    for i in 0..n {
-        graph.add_node(FlatVertex::Container(ContainerId(i as u32)));
-    }
-    let root_outcomes: Vec<NodeIndex> =
-        Outcome::ALL.iter().map(|&o| graph.add_node(FlatVertex::RootOutcome(o))).collect();
-    // Position of each node among its siblings (a root can have thousands of children).
-    let mut position_in_parent = vec![0usize; n];
-    for node in &bt.nodes {
-        for (position, child) in node.children.iter().enumerate() {
-            position_in_parent[child.index()] = position;
-        }
-    }
     for (index, node) in bt.nodes.iter().enumerate() {
         let kind = match &node.kind {
             NodeKind::Sequence => ContainerKind::Sequence,
@@ -61,71 +32,33 @@ pub(crate) fn lower_hfsm_with_keys(bt: &Bt, model: &Model, mut keys: NameKeys) -
             NodeKind::Condition(atom) => ContainerKind::Condition(atom.clone()),
             NodeKind::Action(action) => ContainerKind::Action(action.clone()),
         };
-        let (name, key) = match &kind {
-            ContainerKind::Sequence | ContainerKind::Fallback => {
-                (format!("{}#{index}", kind.kind_name()), None)
+        // The outcomes each child can report (a Condition never reports Running); the wiring
+        // is sized exactly, so boxing it does not reallocate.
+        let outcomes_of = |child: &NodeId| -> &[Outcome] {
+            match bt.node(*child).kind {
+                NodeKind::Condition(_) => &[Outcome::Success, Outcome::Failure],
+                _ => &Outcome::ALL,
             }
-            ContainerKind::Condition(atom) => (model.atom_name(atom), Some(keys.atom(atom))),
-            ContainerKind::Action(action) => (model.action_name(action), Some(keys.action(action))),
         };
-        // Only leaves are counted: a control's name carries its unique index, and a leaf's never
-        // contains `#` (names are identifiers), so the two never collide.
-        let repeated = key.is_some_and(|key| name_uses.record(key).is_some());
-        let mut name = name;
-        if repeated {
-            use std::fmt::Write;
-            let _ = write!(name, "#{index}");
-        }
-        let mut wiring = Vec::with_capacity(if kind.is_leaf() { 0 } else { 3 * node.children.len() });
+        let wires = if kind.is_leaf() { 0 } else { node.children.iter().map(|c| outcomes_of(c).len()).sum() };
+        let mut wiring = Vec::with_capacity(wires);
         if !kind.is_leaf() {
             for (position, child) in node.children.iter().enumerate() {
-                let child_kind = &bt.node(*child).kind;
-                let outcomes: &[Outcome] = match child_kind {
-                    NodeKind::Condition(_) => &[Outcome::Success, Outcome::Failure],
-                    _ => &Outcome::ALL,
-                };
+                let outcomes = outcomes_of(child);
                 for &outcome in outcomes {
                     let target = wire_target(&kind, position, node.children.len(), outcome);
-                    wiring.push(Wire { child: position, outcome, target });
+                    wiring.push(Wire { child: position as u32, outcome, target });
                 }
             }
         }
-        // Flattened edges: entry into the first child, then one per outcome, to where the
-        // parent's wiring sends it (the next sibling it enters, else the parent itself).
-        let vertex = NodeIndex::new(index);
-        let edge = |kind| FlatEdge { kind, bt_node: NodeId(index as u32), span: node.span };
-        if let Some(first) = node.children.first() {
-            graph.add_edge(vertex, NodeIndex::new(first.index()), edge(FlatEdgeKind::Entry));
-        }
-        for &outcome in kind.outcomes() {
-            let target = match node.parent {
-                None => root_outcomes[Outcome::ALL.iter().position(|&o| o == outcome).unwrap_or(0)],
-                Some(parent) => {
-                    let parent_node = bt.node(parent);
-                    let continue_on = match parent_node.kind {
-                        NodeKind::Sequence => Some(Outcome::Success),
-                        NodeKind::Fallback => Some(Outcome::Failure),
-                        // A leaf has no wiring (a malformed tree could give one children).
-                        _ => None,
-                    };
-                    let next = position_in_parent[index] + 1;
-                    match parent_node.children.get(next) {
-                        Some(sibling) if continue_on == Some(outcome) => NodeIndex::new(sibling.index()),
-                        _ => NodeIndex::new(parent.index()),
-                    }
-                }
-            };
-            graph.add_edge(vertex, target, edge(FlatEdgeKind::Outcome(outcome)));
-        }
         containers.push(Container {
-            name,
             kind,
             children: node.children.iter().map(|c| ContainerId(c.0)).collect(),
+            wiring: wiring.into_boxed_slice(),
             parent: node.parent.map(|p| ContainerId(p.0)),
-            wiring,
             bt_node: NodeId(index as u32),
             span: node.span,
         });
     }
-    Hfsm { task: bt.task.clone(), containers, flat: FlatHfsm { graph } }
+    Hfsm { task: bt.task.clone(), containers }
 }
