@@ -23,7 +23,7 @@ fn lowering_and_metrics(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::from_parameter(goals), &case, |b, case| {
             b.iter(|| {
                 let targets = CompiledTargets::new(&case.bt, &case.model);
-                let metrics = task_metrics_of(&case.bt, &case.model, &targets);
+                let metrics = task_metrics_of(&case.bt, &targets);
                 assert!(metrics.effort_exact);
                 black_box(metrics)
             })

@@ -181,7 +181,7 @@ impl TaskMetrics {
 
 /// Metrics of every target and the effort, from targets already lowered from `bt` and `model`
 /// (the targets keep the model's name classes, which the effort's GED compares labels by).
-pub fn task_metrics_of(bt: &Bt, _model: &Model, targets: &CompiledTargets) -> TaskMetrics {
+pub fn task_metrics_of(bt: &Bt, targets: &CompiledTargets) -> TaskMetrics {
     let keys = NameKeys::with_classes(&targets.classes);
     let effort = fsm_ged_with_keys(&targets.seq_fsm, &targets.fsm, keys, GedOptions::unlabeled());
     TaskMetrics {
@@ -196,7 +196,7 @@ pub fn task_metrics_of(bt: &Bt, _model: &Model, targets: &CompiledTargets) -> Ta
 
 /// Lower `bt` to every target and measure them.
 pub fn task_metrics(bt: &Bt, model: &Model) -> TaskMetrics {
-    task_metrics_of(bt, model, &CompiledTargets::new(bt, model))
+    task_metrics_of(bt, &CompiledTargets::new(bt, model))
 }
 
 /// The graph GED compares for a target (string labels, so two files' graphs compare by name).

@@ -416,7 +416,7 @@ fn lowering_timing_probe() {
         let t_other = t.elapsed();
         let targets = CompiledTargets::new(&case.bt, &case.model);
         let t = std::time::Instant::now();
-        let _ = task_metrics_of(&case.bt, &case.model, &targets);
+        let _ = task_metrics_of(&case.bt, &targets);
         let t_metrics = t.elapsed();
         eprintln!("{goals}: plan {t_plan:?} ({} steps) reach {t_reach:?} fsm {t_fsm:?} ({} guards) seq+hfsm {t_other:?} metrics {t_metrics:?}", plan.steps.len(), fsm.guards.len());
     }
@@ -556,7 +556,7 @@ fn fsm_ged_and_counts_equal_those_of_the_fsm_graphs() {
         assert_eq!(format!("{:?}", targets.seq_fsm), format!("{seq:?}"), "{}", case.name);
         let hfsm = lower_hfsm(&case.bt, &case.model);
         assert_eq!(format!("{:?}", targets.hfsm), format!("{hfsm:?}"), "{}", case.name);
-        let metrics = policyc_ir::metrics::task_metrics_of(&case.bt, &case.model, &targets);
+        let metrics = policyc_ir::metrics::task_metrics_of(&case.bt, &targets);
         let effort = ged(
             &Graph::of_fsm(&seq, &case.model),
             &Graph::of_fsm(&fsm, &case.model),
