@@ -156,22 +156,7 @@ pub const SYNTAX_DIAGNOSTIC_LIMIT: usize = 1000;
 /// [`Segments`]), so a big file never has all its tokens in memory at once.
 pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
     let mut stream = TokenStream::new(file, text, false);
-    let mut parser = Segments::new(file, text);
-    let mut segment = Vec::with_capacity(64);
-    let mut next = stream.next();
-    while let Some(first) = next {
-        segment.clear();
-        segment.push(first);
-        next = None;
-        for token in stream.by_ref() {
-            if token.token.starts_item() {
-                next = Some(token);
-                break;
-            }
-            segment.push(token);
-        }
-        parser.parse_segment(&segment, next);
-    }
+    let parser = Segments::parse_all(file, text, &mut stream);
     let (_, lex_diagnostics) = stream.finish();
     parser.finish(lex_diagnostics)
 }
@@ -179,17 +164,7 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
 /// [`parse`] for a caller that has lexed the text already (the formatter needs the tokens
 /// and comments too). The diagnostics include `lexed.diagnostics`, sorted by position.
 pub fn parse_lexed(file: FileId, text: &str, lexed: &Lexed) -> (ast::File, Vec<Diagnostic>) {
-    let tokens = &lexed.tokens[..];
-    let mut parser = Segments::new(file, text);
-    let mut start = 0;
-    while start < tokens.len() {
-        let end = tokens[start + 1..]
-            .iter()
-            .position(|token| token.token.starts_item())
-            .map_or(tokens.len(), |offset| start + 1 + offset);
-        parser.parse_segment(&tokens[start..end], tokens.get(end).copied());
-        start = end;
-    }
+    let parser = Segments::parse_all(file, text, &mut lexed.tokens.iter().copied());
     parser.finish(lexed.diagnostics.clone())
 }
 
@@ -218,6 +193,27 @@ impl<'t> Segments<'t> {
         Segments { file, text, items, diagnostics: Vec::new(), errors: 0, first_unreported: None }
     }
 
+    /// Cut `tokens` into segments, reusing one buffer, and parse each.
+    fn parse_all(file: FileId, text: &'t str, tokens: &mut impl Iterator<Item = SpannedToken>) -> Self {
+        let mut parser = Segments::new(file, text);
+        let mut segment = Vec::with_capacity(64);
+        let mut next = tokens.next();
+        while let Some(first) = next {
+            segment.clear();
+            segment.push(first);
+            next = None;
+            for token in tokens.by_ref() {
+                if token.token.starts_item() {
+                    next = Some(token);
+                    break;
+                }
+                segment.push(token);
+            }
+            parser.parse_segment(&segment, next);
+        }
+        parser
+    }
+
     fn parse_segment(&mut self, segment: &[SpannedToken], next: Option<SpannedToken>) {
         let end_span =
             next.map_or(Span::new(self.file, self.text.len(), self.text.len()), |token| token.span);
@@ -229,9 +225,9 @@ impl<'t> Segments<'t> {
             .parse(input)
             .into_output_errors();
         self.items.extend(items.unwrap_or_default());
+        // chumsky reports the end of the input as an empty span at its end.
+        let at_end = Span::new(self.file, end_span.end as usize, end_span.end as usize);
         for mut error in errors {
-            // chumsky reports the end of the input as an empty span at its end.
-            let at_end = Span::new(self.file, end_span.end as usize, end_span.end as usize);
             if let Some(next) = next.filter(|_| error.found.is_none() && error.span == at_end) {
                 error.found = Some(next.token);
                 error.span = next.span;
