@@ -43,6 +43,9 @@ enum Command {
         /// Turn these errors into warnings.
         #[arg(long, value_enum)]
         allow: Vec<Allow>,
+        /// Also require that each file declares this task.
+        #[arg(long)]
+        task: Option<String>,
     },
     /// Format files in place with the canonical layout (comments are kept).
     Fmt {
@@ -73,7 +76,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let format = cli.message_format;
     let result = match cli.command {
-        Command::Check { files, allow } => commands::check::run(&files, &allow, format),
+        Command::Check { files, allow, task } => commands::check::run(&files, &allow, task.as_deref(), format),
         Command::Fmt { files, check } => commands::fmt::run(&files, check, format),
         Command::Compile(args) => commands::compile::run(&args, format),
         Command::Run(args) => commands::run::run(&args, format),

@@ -5,11 +5,12 @@
 //! seed `S + k`, and shard `I/N` runs the episodes with `k % N == I`; so shards run on several
 //! machines produce exactly the records of one big run, and merge by concatenation.
 
-use super::{analyze_for_task, expect_bt};
+use super::{analyze_for_task, expect_bt, options};
 use crate::commands::compile::Target;
-use crate::commands::run::{load_lab, load_scenario};
+use crate::commands::run::{load_lab, load_scenario, parse_seconds};
 use crate::io::{write_atomically, write_output, CliError};
 use crate::render::MessageFormat;
+use crate::Allow;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_runtime::{NoTrace, Policy, RunConfig};
 use policyc_sim::episode::run_episode;
@@ -47,10 +48,13 @@ pub struct BatchArgs {
     #[arg(long, default_value = "lab")]
     world: String,
     /// Simulated-time budget of one episode, in seconds.
-    #[arg(long, default_value_t = 900.0)]
+    #[arg(long, default_value_t = 900.0, value_parser = parse_seconds)]
     max_time: f64,
     #[arg(long)]
     task: Option<String>,
+    /// Turn these errors into warnings.
+    #[arg(long, value_enum)]
+    allow: Vec<Allow>,
 }
 
 fn parse_shard(text: &str) -> Result<(u64, u64), String> {
@@ -91,7 +95,7 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
         ));
     }
     let (analysis, task) =
-        match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), format)? {
+        match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), format)? {
             Ok(found) => found,
             Err(code) => return Ok(code),
         };

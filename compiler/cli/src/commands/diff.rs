@@ -2,9 +2,10 @@
 //! two compiled policies, unlabeled (NetworkX's default, as in the paper) and labeled, with the
 //! edit script that turns OLD into NEW.
 
-use super::{analyze_for_task, expect_bt, Format};
+use super::{analyze_for_task, expect_bt, options, Format};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
+use crate::Allow;
 use policyc_ir::ged::GedBounds;
 use policyc_ir::metrics::diff;
 use std::path::PathBuf;
@@ -23,14 +24,20 @@ pub struct DiffArgs {
     /// Search budget (node expansions) before giving up on a proof and printing both bounds.
     #[arg(long, default_value_t = 2_000_000)]
     budget: u64,
+    /// The task to compare when the files have several (the same name in both).
+    #[arg(long)]
+    task: Option<String>,
+    /// Turn these errors into warnings.
+    #[arg(long, value_enum)]
+    allow: Vec<Allow>,
 }
 
 pub fn run(args: &DiffArgs, message_format: MessageFormat) -> Result<ExitCode, CliError> {
-    let (old, old_task) = match analyze_for_task(&args.old, None, Default::default(), message_format)? {
+    let (old, old_task) = match analyze_for_task(&args.old, args.task.as_deref(), options(&args.allow), message_format)? {
         Ok(found) => found,
         Err(code) => return Ok(code),
     };
-    let (new, new_task) = match analyze_for_task(&args.new, None, Default::default(), message_format)? {
+    let (new, new_task) = match analyze_for_task(&args.new, args.task.as_deref(), options(&args.allow), message_format)? {
         Ok(found) => found,
         Err(code) => return Ok(code),
     };

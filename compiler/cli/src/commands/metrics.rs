@@ -1,8 +1,9 @@
 //! `policyc metrics FILE [--target T] [--format table|json]`: the paper's metrics of every target.
 
-use super::{analyze_for_task, expect_bt, Format};
+use super::{analyze_for_task, expect_bt, options, Format};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
+use crate::Allow;
 use policyc_ir::metrics::{task_metrics, Metrics, Target};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,11 +20,14 @@ pub struct MetricsArgs {
     /// The task to measure when the file has several.
     #[arg(long)]
     task: Option<String>,
+    /// Turn these errors into warnings.
+    #[arg(long, value_enum)]
+    allow: Vec<Allow>,
 }
 
 pub fn run(args: &MetricsArgs, message_format: MessageFormat) -> Result<ExitCode, CliError> {
     let (analysis, task) =
-        match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), message_format)? {
+        match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), message_format)? {
             Ok(found) => found,
             Err(code) => return Ok(code),
         };

@@ -42,7 +42,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Stop after this much simulated time (simulated worlds; default 900 s).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_seconds)]
     pub max_time: Option<f64>,
     /// Stop after this many ticks (overrides --max-time).
     #[arg(long)]
@@ -53,6 +53,16 @@ pub struct RunArgs {
     /// Turn these errors into warnings (e.g. run a chattering policy to watch it chatter).
     #[arg(long, value_enum)]
     pub allow: Vec<Allow>,
+}
+
+/// The value parser of every option in seconds: a finite number above zero (`nan`, `inf`
+/// and negative budgets would otherwise become a one-tick or endless run).
+pub fn parse_seconds(text: &str) -> Result<f64, String> {
+    let seconds: f64 = text.trim().parse().map_err(|_| format!("`{text}` is not a number of seconds"))?;
+    if !seconds.is_finite() || seconds <= 0.0 {
+        return Err(format!("`{text}` is not a positive, finite number of seconds"));
+    }
+    Ok(seconds)
 }
 
 /// Default simulated-time budget of one run.

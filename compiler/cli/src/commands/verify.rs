@@ -1,9 +1,10 @@
 //! `policyc verify FILE`: in every valuation of the task's ground conditions, the BT, the
 //! fault-tolerant FSM's SELECTOR and the HFSM choose the same action (SPEC §4).
 
-use super::{analyze_for_task, expect_bt};
+use super::{analyze_for_task, expect_bt, options};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
+use crate::Allow;
 use policyc_ir::verify::{verify, VerifyOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -18,14 +19,17 @@ pub struct VerifyArgs {
     /// Seed of the sampled valuations (used above 2^20 valuations).
     #[arg(long)]
     seed: Option<u64>,
-    /// Valuations to sample when exhaustive checking is too large.
-    #[arg(long)]
+    /// Valuations to sample when exhaustive checking is too large (at least 1).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     samples: Option<u64>,
+    /// Turn these errors into warnings.
+    #[arg(long, value_enum)]
+    allow: Vec<Allow>,
 }
 
 pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode, CliError> {
     let (analysis, task) =
-        match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), message_format)? {
+        match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), message_format)? {
             Ok(found) => found,
             Err(code) => return Ok(code),
         };
