@@ -2,7 +2,9 @@
 //! reruns `policyc_sema::analyze` — the same front end and checks as `policyc check` — on the
 //! edited text and converts the results to LSP types; no compiler logic lives here.
 //!
-//! Layout: [`server`] is the event loop (documents, background analysis, dispatch),
+//! Layout: [`transport`] reads and writes the frames on stdio (a bad message gets an error
+//! response instead of ending the server), [`server`] is the event loop (documents,
+//! background analysis, dispatch),
 //! [`snapshot`] one analysed version and its conversions, [`position`] byte ↔ UTF-16, and one
 //! module per feature ([`hover`], [`navigation`], [`outline`], [`completion`], [`actions`],
 //! [`semantic_tokens`]). Definitions in the stdlib open a read-only copy ([`stdlib`]).
@@ -19,9 +21,10 @@ mod semantic_tokens;
 mod server;
 mod snapshot;
 mod stdlib;
+mod transport;
 
 use crate::io::CliError;
-use lsp_server::{Connection, Message, Response};
+use lsp_server::{Message, Response};
 use lsp_types::{
     CodeActionKind, CodeActionOptions, CodeActionProviderCapability, CompletionOptions,
     HoverProviderCapability, InitializeResult, OneOf, PositionEncodingKind, SaveOptions,
@@ -70,7 +73,9 @@ fn capabilities() -> ServerCapabilities {
 
 /// Serve the Language Server Protocol on stdin/stdout until `exit`.
 pub fn run() -> Result<ExitCode, CliError> {
-    let (connection, io_threads) = Connection::stdio();
+    // Our own transport, not `Connection::stdio()`: one bad message must not end the server.
+    let (connection, transport) = transport::stdio()
+        .map_err(|err| CliError(format!("language server: cannot start the stdio threads: {err}")))?;
     let protocol = |err: lsp_server::ProtocolError| CliError(format!("language server: {err}"));
     let (id, _client_params) = connection.initialize_start().map_err(protocol)?;
     let result = InitializeResult {
@@ -106,7 +111,7 @@ pub fn run() -> Result<ExitCode, CliError> {
 
     let exit = server::Server::new(connection, stdlib).run(receive_events, events);
     // The server (and with it the connection's sender) is gone, so the writer thread finishes.
-    if let Err(err) = io_threads.join() {
+    if let Err(err) = transport.join() {
         eprintln!("policyc lsp: {err}");
     }
     Ok(match exit {

@@ -52,6 +52,13 @@ impl Client {
         (client, init)
     }
 
+    /// Write raw bytes to the server's stdin (a hand-made frame, or a broken one).
+    pub fn send_raw(&mut self, bytes: &[u8]) {
+        let stdin = self.stdin.as_mut().expect("stdin is open");
+        stdin.write_all(bytes).unwrap();
+        stdin.flush().unwrap();
+    }
+
     pub fn send(&mut self, message: &Value) {
         let body = serde_json::to_string(message).unwrap();
         let stdin = self.stdin.as_mut().expect("stdin is open");
