@@ -23,8 +23,10 @@ const EXAMPLES: &[(&str, bool, KindCounts)] = &[
     ("recharge_dock.pol", false, (6, 3, 6, 6)),
     ("tuck_arm.pol", false, (5, 2, 5, 5)),
     ("safe_move.pol", false, (4, 2, 4, 5)),
-    ("five_cubes.pol", false, (26, 11, 26, 26)),
-    ("five_cubes_recharge.pol", false, (27, 11, 27, 27)),
+    ("five_cubes.pol", false, (22, 11, 22, 22)),
+    ("five_cubes_recharge.pol", false, (23, 11, 23, 23)),
+    ("five_cubes_per_object.pol", false, (26, 11, 26, 26)),
+    ("five_cubes_recharge_per_object.pol", false, (27, 11, 27, 27)),
     ("emergency_stop.pol", false, (7, 3, 7, 7)),
     ("chattering.pol", true, (4, 2, 4, 4)),
 ];

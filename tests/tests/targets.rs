@@ -30,8 +30,11 @@ const EXAMPLES: &[(&str, Counts, u64)] = &[
     ("recharge_dock.pol", [(21, 20), (8, 30), (6, 5), (24, 66)], 27),
     ("tuck_arm.pol", [(17, 16), (7, 22), (6, 5), (20, 53)], 18),
     ("safe_move.pol", [(15, 14), (7, 21), (5, 4), (18, 47)], 19),
-    ("five_cubes.pol", [(89, 88), (28, 106), (27, 26), (92, 278)], 81),
-    ("five_cubes_recharge.pol", [(92, 91), (29, 135), (27, 26), (95, 287)], 111),
+    // Experiment 4 as in the paper: BT 77 → 80 nodes, FSM 24/90 → 25/115.
+    ("five_cubes.pol", [(77, 76), (24, 90), (23, 22), (80, 242)], 69),
+    ("five_cubes_recharge.pol", [(80, 79), (25, 115), (23, 22), (83, 251)], 95),
+    ("five_cubes_per_object.pol", [(89, 88), (28, 106), (27, 26), (92, 278)], 81),
+    ("five_cubes_recharge_per_object.pol", [(92, 91), (29, 135), (27, 26), (95, 287)], 111),
     ("emergency_stop.pol", [(24, 23), (9, 39), (6, 5), (27, 75)], 37),
     // The chattering plan repeats after two steps; Pick and Place become recovery steps
     // (Success → SELECTOR), so the FSM still does what the BT does.
@@ -124,7 +127,10 @@ fn diff_between_development_steps() {
         ("fetch.pol", "safe_move.pol", Target::Bt, 2),
         ("fetch.pol", "safe_move.pol", Target::Fsm, 6),
         ("five_cubes.pol", "five_cubes_recharge.pol", Target::Bt, 6),
-        ("five_cubes.pol", "five_cubes_recharge.pol", Target::Fsm, 30),
+        // The paper's Experiment 4: ED 6 for the BT, 26 for the FSM.
+        ("five_cubes.pol", "five_cubes_recharge.pol", Target::Fsm, 26),
+        ("five_cubes_per_object.pol", "five_cubes_recharge_per_object.pol", Target::Bt, 6),
+        ("five_cubes_per_object.pol", "five_cubes_recharge_per_object.pol", Target::Fsm, 30),
     ];
     for (old, new, target, expected) in steps {
         let (bt1, model1) = compile(old);

@@ -10,8 +10,10 @@
 //! text that must occur in the message, the primary label or the help line, so suggestions
 //! like "did you mean `Object`?" can be tested too). A file without expectations must produce no diagnostic at all. Directives:
 //! `// options: allow-chattering` sets [`Options`]; `// select-task` or `// select-task: NAME`
-//! also runs [`policyc_sema::select_task`] and includes its diagnostic. Expectations are
-//! comments, so they never disturb what is checked.
+//! also runs [`policyc_sema::select_task`] and includes its diagnostic; `// bind: lab` also
+//! binds the (first) task's BT to the simulated lab as `policyc run` does and includes the
+//! binding diagnostics (skills and conditions the lab does not implement as declared).
+//! Expectations are comments, so they never disturb what is checked.
 
 use std::path::{Path, PathBuf};
 
@@ -52,6 +54,8 @@ struct SuiteFile {
     options: OptionsRequested,
     /// `Some(None)`: `// select-task`; `Some(Some(name))`: `// select-task: name`.
     select_task: Option<Option<String>>,
+    /// `// bind: lab`.
+    bind_lab: bool,
 }
 
 #[derive(Debug, Default, PartialEq)]
@@ -124,6 +128,11 @@ fn parse_suite_file(text: &str) -> Result<SuiteFile, String> {
                     other => return Err(format!("line {line_number}: unknown option `{other}`")),
                 }
             }
+        } else if let Some(world) = comment.strip_prefix("bind:") {
+            if world.trim() != "lab" {
+                return Err(format!("line {line_number}: write `// bind: lab`"));
+            }
+            suite.bind_lab = true;
         } else if let Some(rest) = comment.strip_prefix("select-task") {
             let name =
                 rest.trim().strip_prefix(':').map(|name| name.trim().to_string()).filter(|n| !n.is_empty());
@@ -153,7 +162,24 @@ fn parse_expectation(severity: Severity, comment: &str, written_on: usize) -> Re
     Ok(Expectation { severity, code, line, column, fragment, written_on })
 }
 
+/// The diagnostics of binding the first task's BT to the simulated lab (`// bind: lab`).
+fn lab_binding_diagnostics(analysis: &Analysis) -> Result<Vec<Diagnostic>, String> {
+    let Some(Some(bt)) = analysis.bts.first() else { return Ok(Vec::new()) };
+    let lab = policyc_sim::Lab::default_lab().map_err(|e| e.to_string())?;
+    let mut world = policyc_sim::SimWorld::new(lab, &policyc_sim::Scenario::nominal(), 0).map_err(|e| e.to_string())?;
+    world.bind(&analysis.model).map_err(|e| e.to_string())?;
+    let policy = policyc_runtime::Policy::Bt(bt);
+    Ok(match policyc_runtime::Session::new(&policy, &analysis.model, &world, &Default::default()) {
+        Ok(_) => Vec::new(),
+        Err(error) => error.diagnostics(),
+    })
+}
+
 fn actual_diagnostics(analysis: &Analysis, extra: Option<Diagnostic>) -> Vec<Actual> {
+    actual_diagnostics_with(analysis, extra.into_iter().collect())
+}
+
+fn actual_diagnostics_with(analysis: &Analysis, extra: Vec<Diagnostic>) -> Vec<Actual> {
     analysis
         .diagnostics
         .iter()
@@ -207,7 +233,11 @@ fn check_suite_file(path: &Path, display: &str) -> Result<(), String> {
     let options = Options { allow_chattering: suite.options.allow_chattering };
     let analysis = analyze(display, &text, &Stdlib, options);
     let selected = suite.select_task.as_ref().and_then(|name| select_task(&analysis, name.as_deref()).err());
-    let actual = actual_diagnostics(&analysis, selected);
+    let mut extra: Vec<Diagnostic> = selected.into_iter().collect();
+    if suite.bind_lab && !analysis.has_errors() {
+        extra.extend(lab_binding_diagnostics(&analysis).map_err(|e| format!("{display}: cannot bind to the lab: {e}"))?);
+    }
+    let actual = actual_diagnostics_with(&analysis, extra);
     let (missing, unexpected) = compare(&suite.expectations, &actual);
     if missing.is_empty() && unexpected.is_empty() {
         return Ok(());

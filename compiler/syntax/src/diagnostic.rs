@@ -173,6 +173,26 @@ codes! {
     /// task T { goal InHand(b) for b: Box }   // no entity of type Box
     /// ```
     EmptyExpansion = "empty-expansion", Warning, "A `for` goal over a type with no entities expands to nothing.";
+    /// ```text
+    /// skill Teleport(o: Object, at: Location) { post ObjectAt(o, at) }
+    ///       ^^^^^^^^ the lab has no implementation of skill `Teleport` (`policyc run`)
+    /// ```
+    UnimplementedSkill = "unimplemented-skill", Error, "`run`/`batch`: the world implements no skill of this name; nothing runs.";
+    /// ```text
+    /// condition Holding(o: Object)
+    ///           ^^^^^^^ the lab has no implementation of condition `Holding` (`policyc run`)
+    /// ```
+    UnimplementedCondition = "unimplemented-condition", Error, "`run`/`batch`: the world implements no condition of this name; nothing runs.";
+    /// ```text
+    /// skill Pick(o: Object, at: Location) { ... }
+    ///       ^^^^ the lab's `Pick` takes (o: Object); this policy declares `Pick(o: Object, at: Location)`
+    /// ```
+    ImplementationArityMismatch = "implementation-arity-mismatch", Error, "`run`/`batch`: the world implements the skill or condition with another number of parameters.";
+    /// ```text
+    /// skill Pick(o: Location) { ... }
+    ///          ^^^^^^^^^^^ the lab's `Pick` takes (o: Object)
+    /// ```
+    ImplementationKindMismatch = "implementation-kind-mismatch", Error, "`run`/`batch`: a parameter's type, or an entity passed to it, is not of the kind the world's implementation takes.";
 }
 
 impl std::fmt::Display for Code {

@@ -8,44 +8,355 @@
 //! one skill runs at any instant by construction.
 
 use std::borrow::Cow;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 
-use policyc_ir::model::{EntityId, GroundAction, GroundAtom, Model};
+use policyc_ir::model::{ConditionId, EntityId, GroundAction, GroundAtom, Model, ParamDef, SkillId, TypeId};
+use policyc_syntax::{Code, Diagnostic, Span};
 
 use crate::chatter::{ChatterDetector, ChatterLimit};
-use crate::skill::{ConditionFn, Skill, Status, World};
+use crate::skill::{ConditionFn, ParamSignature, Signature, Skill, Status, World};
 use crate::trace::{Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
 
-/// The skills and conditions a run cannot start without: the world implements none of these.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct MissingImplementations {
-    /// Skill names, sorted.
-    pub skills: Vec<String>,
-    /// Condition names, sorted.
-    pub conditions: Vec<String>,
+/// Whether a mismatch concerns a skill or a condition of the policy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Declared {
+    Skill,
+    Condition,
 }
 
-impl fmt::Display for MissingImplementations {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        fn quoted(names: &[String]) -> String {
-            names.iter().map(|name| format!("`{name}`")).collect::<Vec<_>>().join(", ")
+impl Declared {
+    fn noun(self) -> &'static str {
+        match self {
+            Declared::Skill => "skill",
+            Declared::Condition => "condition",
         }
-        write!(f, "the world has no implementation of")?;
-        if !self.skills.is_empty() {
-            let noun = if self.skills.len() == 1 { "skill" } else { "skills" };
-            write!(f, " {noun} {}", quoted(&self.skills))?;
-        }
-        if !self.conditions.is_empty() {
-            let joiner = if self.skills.is_empty() { "" } else { " and" };
-            let noun = if self.conditions.len() == 1 { "condition" } else { "conditions" };
-            write!(f, "{joiner} {noun} {}", quoted(&self.conditions))?;
-        }
-        Ok(())
     }
 }
 
-impl std::error::Error for MissingImplementations {}
+/// One way a policy's skill or condition does not match what the world implements.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Mismatch {
+    /// The world implements no skill (condition) of this name.
+    Unimplemented {
+        what: Declared,
+        /// The policy's declaration, e.g. `Teleport(o: Object, at: Location)`.
+        declared: Signature,
+        /// The span of the declaration's name.
+        span: Span,
+        /// What the world implements of the same sort (skills or conditions), sorted.
+        offered: Vec<Signature>,
+    },
+    /// The world implements the name, but with other numbers of parameters.
+    Arity { what: Declared, declared: Signature, span: Span, offered: Vec<Signature> },
+    /// Same name and arity, but parameters whose declared type fits no kind the world takes.
+    ParamKind {
+        what: Declared,
+        declared: Signature,
+        span: Span,
+        offered: Signature,
+        /// Index and span of each parameter that does not fit.
+        params: Vec<(usize, Span)>,
+    },
+    /// An entity the policy passes to a parameter is not of the parameter's kind in the world
+    /// (a table given to the lab's `Pick(o: Object)`, which takes a cube).
+    EntityKind {
+        what: Declared,
+        /// `Pick(o: Object)` as the world implements it.
+        offered: Signature,
+        param: usize,
+        entity: String,
+        /// The span of the entity's declaration.
+        span: Span,
+        /// What the entity is in the world instead.
+        reason: String,
+    },
+}
+
+/// Why a policy cannot be bound to a world: every mismatch, found before the first tick.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BindingError {
+    /// How messages name the world ("the lab").
+    pub world: String,
+    /// In a stable order: skills, then conditions (model order), then entities.
+    pub mismatches: Vec<Mismatch>,
+}
+
+/// The name this type had before binding checked signatures (it listed missing names only).
+pub type MissingImplementations = BindingError;
+
+fn quoted_list(signatures: &[Signature]) -> String {
+    signatures.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ")
+}
+
+/// `(o: Object)`, or `(o: Object) or ()` when the world has several arities.
+fn params_alternatives(signatures: &[Signature]) -> String {
+    signatures.iter().map(Signature::params_text).collect::<Vec<_>>().join(" or ")
+}
+
+impl Mismatch {
+    /// The message of the mismatch's diagnostic (also its line in [`BindingError`]'s text).
+    fn message(&self, world: &str) -> String {
+        match self {
+            Mismatch::Unimplemented { what, declared, .. } => {
+                format!("{world} has no implementation of {} `{}`", what.noun(), declared.name)
+            }
+            Mismatch::Arity { declared, offered, .. } => format!(
+                "{world}'s `{}` takes {}; this policy declares `{}`",
+                declared.name,
+                params_alternatives(offered),
+                declared.with_empty_parens()
+            ),
+            Mismatch::ParamKind { declared, offered, .. } => format!(
+                "{world}'s `{}` takes {}; this policy declares `{}`",
+                declared.name,
+                offered.params_text(),
+                declared.with_empty_parens()
+            ),
+            Mismatch::EntityKind { offered, param, entity, reason, .. } => {
+                let p = &offered.params[*param];
+                format!(
+                    "`{entity}` cannot be the `{}: {}` of {world}'s `{}`: {reason}",
+                    p.name, p.kind, offered.name
+                )
+            }
+        }
+    }
+
+    fn code(&self) -> Code {
+        match self {
+            Mismatch::Unimplemented { what: Declared::Skill, .. } => Code::UnimplementedSkill,
+            Mismatch::Unimplemented { what: Declared::Condition, .. } => Code::UnimplementedCondition,
+            Mismatch::Arity { .. } => Code::ImplementationArityMismatch,
+            Mismatch::ParamKind { .. } | Mismatch::EntityKind { .. } => Code::ImplementationKindMismatch,
+        }
+    }
+
+    /// The mismatch as a diagnostic at the policy's declaration, with the world's signature.
+    fn diagnostic(&self, world: &str) -> Diagnostic {
+        let code = self.code();
+        let message = self.message(world);
+        match self {
+            Mismatch::Unimplemented { what, declared, span, offered } => {
+                let noun = what.noun();
+                let diagnostic = Diagnostic::new(code, message, *span)
+                    .with_primary_message(format!("{noun} declared here"));
+                let diagnostic = if offered.is_empty() {
+                    diagnostic.with_note(format!("{world} implements no {noun}s"))
+                } else {
+                    diagnostic.with_note(format!("{world} implements the {noun}s {}", quoted_list(offered)))
+                };
+                diagnostic.with_help(format!(
+                    "use one of the {noun}s {world} implements, or run on a world that implements `{}`",
+                    declared.name
+                ))
+            }
+            Mismatch::Arity { what, declared, span, offered } => {
+                let mut diagnostic = Diagnostic::new(code, message, *span).with_primary_message(format!(
+                    "{} parameter{} here",
+                    declared.params.len(),
+                    if declared.params.len() == 1 { "" } else { "s" }
+                ));
+                let forms: Vec<String> = offered
+                    .iter()
+                    .map(|s| format!("`{} {s}`", what.noun()))
+                    .collect();
+                diagnostic = diagnostic.with_help(format!(
+                    "declare it as {world} implements it: {}",
+                    forms.join(" or ")
+                ));
+                diagnostic
+            }
+            Mismatch::ParamKind { declared, span, offered, params, .. } => {
+                let mut diagnostic = Diagnostic::new(code, message, *span).with_primary_message("declared here");
+                let mut fixes = Vec::new();
+                for &(index, param_span) in params {
+                    let (ours, theirs) = (&declared.params[index], &offered.params[index]);
+                    diagnostic = diagnostic.with_label(
+                        param_span,
+                        format!("`{}` is not `{}` or a subtype of it", ours.kind, theirs.kind),
+                    );
+                    fixes.push(format!("`{}: {}`", ours.name, theirs.kind));
+                }
+                diagnostic
+                    .with_note(
+                        "a parameter fits the world's kind when its type, or one of its supertypes, has the kind's name",
+                    )
+                    .with_help(format!("declare {} (or a subtype of that kind)", fixes.join(", ")))
+            }
+            Mismatch::EntityKind { offered, param, span, .. } => {
+                let p = &offered.params[*param];
+                Diagnostic::new(code, message, *span)
+                    .with_primary_message("declared here")
+                    .with_help(format!(
+                        "pass `{}` an entity that names a{} `{}` of {world}",
+                        offered.name,
+                        if p.kind.starts_with(['A', 'E', 'I', 'O', 'U']) { "n" } else { "" },
+                        p.kind
+                    ))
+            }
+        }
+    }
+}
+
+impl Signature {
+    /// `Search()` rather than `Search`, so "declares `Search()`" reads as a call with no arguments.
+    fn with_empty_parens(&self) -> String {
+        format!("{}{}", self.name, self.params_text())
+    }
+}
+
+impl BindingError {
+    /// One diagnostic per mismatch, in the error's order, for the CLI and the language server.
+    pub fn diagnostics(&self) -> Vec<Diagnostic> {
+        self.mismatches.iter().map(|mismatch| mismatch.diagnostic(&self.world)).collect()
+    }
+}
+
+impl fmt::Display for BindingError {
+    /// Every mismatch's message, joined with "; " (one line, for logs and tests).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let messages: Vec<String> = self.mismatches.iter().map(|m| m.message(&self.world)).collect();
+        f.write_str(&messages.join("; "))
+    }
+}
+
+impl std::error::Error for BindingError {}
+
+/// The policy's declaration as a signature: parameter kinds are its type names.
+fn declared_signature(model: &Model, name: &str, params: &[ParamDef]) -> Signature {
+    Signature {
+        name: name.to_string(),
+        params: params
+            .iter()
+            .map(|p| ParamSignature { name: p.name.clone(), kind: model.ty(p.ty).name.clone() })
+            .collect(),
+    }
+}
+
+/// Does a parameter of type `ty` fit the world's `kind`: is `ty`, or one of its supertypes,
+/// named `kind`? Bounded by the number of types, so a (reported) cycle cannot hang it.
+fn type_fits(model: &Model, ty: TypeId, kind: &str) -> bool {
+    let mut current = Some(ty);
+    for _ in 0..=model.types.len() {
+        match current {
+            Some(t) if model.ty(t).name == kind => return true,
+            Some(t) => current = model.ty(t).supertype,
+            None => return false,
+        }
+    }
+    false
+}
+
+/// Match one declaration against the world's signatures of that sort: the signature it binds
+/// to, or the mismatch.
+fn match_signature(
+    model: &Model,
+    what: Declared,
+    name: &str,
+    params: &[ParamDef],
+    span: Span,
+    offered: &[Signature],
+) -> Result<Signature, Mismatch> {
+    let declared = declared_signature(model, name, params);
+    let same_name: Vec<Signature> = offered.iter().filter(|s| s.name == name).cloned().collect();
+    if same_name.is_empty() {
+        let mut offered = offered.to_vec();
+        offered.sort();
+        offered.dedup();
+        return Err(Mismatch::Unimplemented { what, declared, span, offered });
+    }
+    let Some(found) = same_name.iter().find(|s| s.params.len() == params.len()) else {
+        return Err(Mismatch::Arity { what, declared, span, offered: same_name });
+    };
+    let bad: Vec<(usize, Span)> = params
+        .iter()
+        .zip(&found.params)
+        .enumerate()
+        .filter(|(_, (param, theirs))| !type_fits(model, param.ty, &theirs.kind))
+        .map(|(index, (param, _))| (index, param.span))
+        .collect();
+    if bad.is_empty() {
+        Ok(found.clone())
+    } else {
+        Err(Mismatch::ParamKind { what, declared, span, offered: found.clone(), params: bad })
+    }
+}
+
+/// Check every skill and condition the catalog uses against what `world` implements, and every
+/// entity passed to them against the kinds the world takes. All mismatches at once.
+fn check_signatures<W: World + ?Sized>(model: &Model, catalog: &Catalog, world: &W) -> Result<(), BindingError> {
+    let implemented = world.implemented();
+    let mut mismatches = Vec::new();
+    let mut entity_mismatches = Vec::new();
+    // (entity, kind) pairs already checked, so an entity used by many actions is reported once.
+    let mut checked: BTreeSet<(EntityId, String)> = BTreeSet::new();
+    let mut check_args = |signature: &Signature, what: Declared, args: &[EntityId], out: &mut Vec<Mismatch>| {
+        for (param, &entity) in args.iter().enumerate() {
+            let Some(kind) = signature.params.get(param).map(|p| &p.kind) else { continue };
+            if !checked.insert((entity, kind.clone())) {
+                continue;
+            }
+            if let Err(reason) = world.check_argument(kind, entity) {
+                let def = model.entity(entity);
+                out.push(Mismatch::EntityKind {
+                    what,
+                    offered: signature.clone(),
+                    param,
+                    entity: def.name.clone(),
+                    span: def.span,
+                    reason,
+                });
+            }
+        }
+    };
+
+    let skills: BTreeSet<SkillId> = catalog.action_order.iter().map(|a| a.skill).collect();
+    let mut skill_signatures = BTreeMap::new();
+    for skill in skills {
+        let def = model.skill(skill);
+        match match_signature(model, Declared::Skill, &def.name, &def.params, def.span, &implemented.skills) {
+            Ok(signature) => {
+                skill_signatures.insert(skill, signature);
+            }
+            Err(mismatch) => mismatches.push(mismatch),
+        }
+    }
+    let conditions: BTreeSet<ConditionId> = catalog.atom_order.iter().map(|a| a.condition).collect();
+    let mut condition_signatures = BTreeMap::new();
+    for condition in conditions {
+        let def = model.condition(condition);
+        match match_signature(
+            model,
+            Declared::Condition,
+            &def.name,
+            &def.params,
+            def.span,
+            &implemented.conditions,
+        ) {
+            Ok(signature) => {
+                condition_signatures.insert(condition, signature);
+            }
+            Err(mismatch) => mismatches.push(mismatch),
+        }
+    }
+    for action in &catalog.action_order {
+        if let Some(signature) = skill_signatures.get(&action.skill) {
+            check_args(signature, Declared::Skill, &action.args, &mut entity_mismatches);
+        }
+    }
+    for atom in &catalog.atom_order {
+        if let Some(signature) = condition_signatures.get(&atom.condition) {
+            check_args(signature, Declared::Condition, &atom.args, &mut entity_mismatches);
+        }
+    }
+    mismatches.extend(entity_mismatches);
+    if mismatches.is_empty() {
+        Ok(())
+    } else {
+        Err(BindingError { world: world.description(), mismatches })
+    }
+}
 
 /// The ground actions and atoms a policy uses, each given a dense index once.
 #[derive(Debug, Default)]
@@ -139,45 +450,54 @@ pub(crate) struct Engine<W: ?Sized> {
 }
 
 impl<W: World + ?Sized> Engine<W> {
-    /// Bind every action and condition of `catalog` to `world`, or list all that are missing.
+    /// Bind every action and condition of `catalog` to `world`, or list every mismatch between
+    /// the policy's declarations and what the world implements (see [`check_signatures`]).
     pub(crate) fn bind(
         model: &Model,
         catalog: Catalog,
         goals: &[GroundAtom],
         world: &W,
         config: &RunConfig,
-    ) -> Result<Engine<W>, MissingImplementations> {
+    ) -> Result<Engine<W>, BindingError> {
         let mut catalog = catalog;
         let goal_atoms: Vec<u32> = goals.iter().map(|goal| catalog.atom(goal)).collect();
-        let mut missing = MissingImplementations::default();
+        check_signatures(model, &catalog, world)?;
 
-        let mut skills = BTreeMap::new();
+        // A world that lists a signature but then has no implementation is inconsistent;
+        // report it the same way rather than panic later.
+        let mut unimplemented: BTreeMap<(Declared, String), Mismatch> = BTreeMap::new();
         let mut actions = Vec::with_capacity(catalog.action_order.len());
         for action in &catalog.action_order {
-            let name = &model.skill(action.skill).name;
-            match world.maybe_skill(name) {
+            let def = model.skill(action.skill);
+            match world.maybe_skill(&def.name) {
                 Some(skill) => actions.push(BoundAction {
                     skill,
                     args: action.args.clone(),
                     label: model.action_name(action),
                 }),
                 None => {
-                    skills.insert(name.clone(), ());
+                    unimplemented.entry((Declared::Skill, def.name.clone())).or_insert_with(|| {
+                        Mismatch::Unimplemented {
+                            what: Declared::Skill,
+                            declared: declared_signature(model, &def.name, &def.params),
+                            span: def.span,
+                            offered: Vec::new(),
+                        }
+                    });
                 }
             }
         }
 
         let mut function_of_condition = BTreeMap::new();
         let mut condition_functions = Vec::new();
-        let mut conditions = BTreeMap::new();
         let mut atoms = Vec::with_capacity(catalog.atom_order.len());
         let mut atom_args = Vec::new();
         let mut atom_labels = Vec::with_capacity(catalog.atom_order.len());
         for atom in &catalog.atom_order {
-            let name = &model.condition(atom.condition).name;
+            let def = model.condition(atom.condition);
             let function = match function_of_condition.get(&atom.condition) {
                 Some(&function) => Some(function),
-                None => match world.maybe_condition(name) {
+                None => match world.maybe_condition(&def.name) {
                     Some(implementation) => {
                         let function = condition_functions.len() as u32;
                         condition_functions.push(implementation);
@@ -185,7 +505,14 @@ impl<W: World + ?Sized> Engine<W> {
                         Some(function)
                     }
                     None => {
-                        conditions.insert(name.clone(), ());
+                        unimplemented.entry((Declared::Condition, def.name.clone())).or_insert_with(|| {
+                            Mismatch::Unimplemented {
+                                what: Declared::Condition,
+                                declared: declared_signature(model, &def.name, &def.params),
+                                span: def.span,
+                                offered: Vec::new(),
+                            }
+                        });
                         None
                     }
                 },
@@ -197,10 +524,8 @@ impl<W: World + ?Sized> Engine<W> {
             atom_labels.push(model.atom_name(atom));
         }
 
-        if !skills.is_empty() || !conditions.is_empty() {
-            missing.skills = skills.into_keys().collect();
-            missing.conditions = conditions.into_keys().collect();
-            return Err(missing);
+        if !unimplemented.is_empty() {
+            return Err(BindingError { world: world.description(), mismatches: unimplemented.into_values().collect() });
         }
         let action_count = actions.len();
         let atom_count = atoms.len();

@@ -16,8 +16,11 @@
 //! ```
 //!
 //! [`run`] binds every skill and condition the policy uses to the world's implementations by
-//! name (one skill object per ground action, shared by every node or state that runs it) and
-//! refuses to start with [`MissingImplementations`], listing all of them, when any is missing.
+//! name (one skill object per ground action, shared by every node or state that runs it). It
+//! first checks the policy's declarations against the world's signatures
+//! ([`World::implemented`]: name, arity, argument kinds, and the kind of every entity passed)
+//! and refuses to start with a [`BindingError`] listing every mismatch
+//! ([`BindingError::diagnostics`] gives one diagnostic each, at the policy's declaration).
 //! It then ticks until the run ends, and returns a [`RunSummary`]:
 //! - BT and HFSM: [`Outcome::Success`] once the root returns Success with no scripted
 //!   disturbance still pending ([`World::disturbances_pending`]); they keep ticking after
@@ -71,8 +74,8 @@ use policyc_ir::hfsm::Hfsm;
 use policyc_ir::model::{GroundAtom, Model};
 
 pub use chatter::ChatterLimit;
-pub use engine::{MissingImplementations, RunConfig};
-pub use skill::{ConditionFn, Skill, Status, World};
+pub use engine::{BindingError, Declared, Mismatch, MissingImplementations, RunConfig};
+pub use skill::{ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World};
 pub use symbolic::{Scenario, ScenarioError, SymbolicWorld};
 pub use trace::{JsonlTrace, MemoryTrace, NoTrace, Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
 
@@ -143,7 +146,7 @@ impl<W: World> Session<W> {
         model: &Model,
         world: &W,
         config: &RunConfig,
-    ) -> Result<Self, MissingImplementations> {
+    ) -> Result<Self, BindingError> {
         let mut catalog = Catalog::default();
         let executor = match policy {
             Policy::Bt(bt) => Executor::Bt(BtExecutor::new(FlatBt::new(bt, &mut catalog))),
@@ -260,7 +263,7 @@ pub fn run<W: World>(
     world: &mut W,
     config: &RunConfig,
     trace: &mut dyn TraceSink,
-) -> Result<RunSummary, MissingImplementations> {
+) -> Result<RunSummary, BindingError> {
     let mut session = Session::new(policy, model, world, config)?;
     // `step` ends the run at `max_ticks`; the extra bound only guards against a bug there.
     for _ in 0..=config.max_ticks {

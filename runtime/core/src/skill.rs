@@ -2,6 +2,12 @@
 //!
 //! A BT action node and an FSM state wrap the same [`Skill`] object (the paper's
 //! Algorithms "MoveTo behavior" / "MoveTo state"): only the container differs.
+//!
+//! A world also says what it implements ([`World::implemented`]: each skill's and condition's
+//! parameters with their *kinds*), so binding a policy checks names, arities and argument
+//! kinds before the first tick instead of failing at every call.
+
+use std::fmt;
 
 use policyc_ir::model::EntityId;
 
@@ -30,8 +36,77 @@ pub trait Skill<W: ?Sized> {
 /// A condition implementation: does `name(args)` hold in the world now?
 pub type ConditionFn<W> = Box<dyn Fn(&W, &[EntityId]) -> bool>;
 
+/// One parameter of a world's skill or condition: its name (for messages) and its kind, in the
+/// world's own words (`Object`, `Location`). A policy parameter fits a kind when its declared
+/// type, or one of that type's supertypes, has the kind's name.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct ParamSignature {
+    pub name: String,
+    pub kind: String,
+}
+
+/// A skill or condition as a world implements it: `Pick(o: Object)`, `Search`.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Signature {
+    pub name: String,
+    pub params: Vec<ParamSignature>,
+}
+
+impl Signature {
+    /// `Signature::new("Place", &[("o", "Object"), ("at", "Location")])`.
+    pub fn new(name: &str, params: &[(&str, &str)]) -> Signature {
+        Signature {
+            name: name.to_string(),
+            params: params
+                .iter()
+                .map(|(name, kind)| ParamSignature { name: name.to_string(), kind: kind.to_string() })
+                .collect(),
+        }
+    }
+
+    /// `(o: Object, at: Location)`; `()` for none.
+    pub fn params_text(&self) -> String {
+        let params: Vec<String> = self.params.iter().map(|p| format!("{}: {}", p.name, p.kind)).collect();
+        format!("({})", params.join(", "))
+    }
+}
+
+impl fmt::Display for Signature {
+    /// `Place(o: Object, at: Location)`; a parameterless one is just its name, as in a `.pol` file.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.params.is_empty() {
+            f.write_str(&self.name)
+        } else {
+            write!(f, "{}{}", self.name, self.params_text())
+        }
+    }
+}
+
+/// Everything a world implements. One name may come with several arities (the lab's
+/// `Search(o)` and the paper's parameterless `Search`); the skill or condition object then
+/// looks at the number of arguments it is given.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Implemented {
+    pub skills: Vec<Signature>,
+    pub conditions: Vec<Signature>,
+}
+
 /// A world the policy runs against: the symbolic fact set, or the physics simulator.
 pub trait World {
+    /// How messages name this world: "the lab", "the symbolic world".
+    fn description(&self) -> String;
+    /// The signatures of every skill and condition this world implements. Binding checks the
+    /// policy's declarations against them (name, arity, kinds) before the first tick; only a
+    /// skill or condition listed here is asked for with [`World::maybe_skill`] /
+    /// [`World::maybe_condition`].
+    fn implemented(&self) -> Implemented;
+    /// Whether policy entity `entity` can be an argument of kind `kind` (a table cannot be
+    /// the lab's `Object`, which is a cube). `Err` says what the entity is instead. Called
+    /// after the world has bound the policy's entities. Default: every entity fits.
+    fn check_argument(&self, kind: &str, entity: EntityId) -> Result<(), String> {
+        let _ = (kind, entity);
+        Ok(())
+    }
     /// A fresh instance of the skill called `name`, or `None` if this world does not implement it.
     fn maybe_skill(&self, name: &str) -> Option<Box<dyn Skill<Self>>>;
     /// The implementation of condition `name`, or `None` if this world does not implement it.

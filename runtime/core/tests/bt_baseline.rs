@@ -166,9 +166,19 @@ fn a_run_refuses_to_start_listing_every_missing_implementation() {
         SymbolicWorld::new(&model, &Scenario::default(), 0).without_skill("Pick").without_skill("Place");
     let error = run(&Policy::Bt(&bt), &model, &mut world, &RunConfig::default(), &mut NoTrace)
         .expect_err("must refuse");
-    assert_eq!(error.skills, vec!["Pick".to_string(), "Place".to_string()]);
-    assert!(error.conditions.is_empty());
-    assert_eq!(error.to_string(), "the world has no implementation of skills `Pick`, `Place`");
+    let unimplemented: Vec<&str> = error
+        .mismatches
+        .iter()
+        .map(|m| match m {
+            policyc_runtime::Mismatch::Unimplemented { declared, .. } => declared.name.as_str(),
+            other => panic!("only missing skills: {other:?}"),
+        })
+        .collect();
+    assert_eq!(unimplemented, ["Pick", "Place"]);
+    assert_eq!(
+        error.to_string(),
+        "the symbolic world has no implementation of skill `Pick`; the symbolic world has no implementation of skill `Place`"
+    );
     assert_eq!(world.tick(), 0, "nothing ran");
     assert!(world.calls().is_empty());
 }

@@ -41,6 +41,8 @@ per_example! {
     safe_move => "safe_move.pol",
     five_cubes => "five_cubes.pol",
     five_cubes_recharge => "five_cubes_recharge.pol",
+    five_cubes_per_object => "five_cubes_per_object.pol",
+    five_cubes_recharge_per_object => "five_cubes_recharge_per_object.pol",
     emergency_stop => "emergency_stop.pol",
 }
 

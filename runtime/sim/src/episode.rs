@@ -21,8 +21,9 @@
 //! ```
 //!
 //! Everything that can go wrong before the first tick is an [`EpisodeError`]: a scenario that
-//! names objects the world lacks, policy entities the world lacks, skills or conditions with
-//! no implementation. What happens during the run (failures, tick limit, chattering) is in the
+//! names objects the world lacks, policy entities the world lacks, skills or conditions the
+//! lab does not implement with the policy's signature (name, arity, argument kinds; every
+//! mismatch, as diagnostics through [`BindingError::diagnostics`]). What happens during the run (failures, tick limit, chattering) is in the
 //! [`RunSummary`], not an error.
 
 use crate::record::RunStats;
@@ -30,7 +31,7 @@ use crate::scenario::{Scenario, ScenarioError};
 use crate::world::{BindError, SimWorld};
 use crate::Lab;
 use policyc_ir::model::Model;
-use policyc_runtime::{MissingImplementations, Policy, RunConfig, RunSummary, Session, Step, TraceSink};
+use policyc_runtime::{BindingError, Policy, RunConfig, RunSummary, Session, Step, TraceSink};
 use std::fmt;
 use std::sync::Arc;
 use std::time::Instant;
@@ -66,8 +67,9 @@ pub enum EpisodeError {
     Scenario(ScenarioError),
     /// Policy entities that name nothing in the world (listing what the world offers).
     Binding(BindError),
-    /// Skills or conditions the policy uses that the simulator does not implement.
-    Missing { task: String, missing: MissingImplementations },
+    /// Skills or conditions the policy uses that the lab does not implement as declared
+    /// (unknown name, other arity, other argument kinds): every mismatch.
+    Signatures { task: String, error: BindingError },
 }
 
 impl fmt::Display for EpisodeError {
@@ -75,7 +77,7 @@ impl fmt::Display for EpisodeError {
         match self {
             EpisodeError::Scenario(error) => write!(f, "{error}"),
             EpisodeError::Binding(error) => write!(f, "{error}"),
-            EpisodeError::Missing { task, missing } => write!(f, "cannot run `{task}`: {missing}"),
+            EpisodeError::Signatures { task, error } => write!(f, "cannot run `{task}`: {error}"),
         }
     }
 }
@@ -115,7 +117,7 @@ pub fn run_episode_observed(
     let mut world = SimWorld::new(lab, scenario, seed).map_err(EpisodeError::Scenario)?;
     world.bind(model).map_err(EpisodeError::Binding)?;
     let mut session = Session::new(policy, model, &world, config)
-        .map_err(|missing| EpisodeError::Missing { task: policy.task_name().to_string(), missing })?;
+        .map_err(|error| EpisodeError::Signatures { task: policy.task_name().to_string(), error })?;
     // Bounded: `Session::step` ends the run after `config.max_ticks` ticks at the latest.
     let summary = loop {
         match session.step(&mut world, trace) {
@@ -171,7 +173,7 @@ mod tests {
         let error = episode(source, &Scenario::nominal()).expect_err("no Teleport");
         assert_eq!(
             error.to_string(),
-            "cannot run `Fetch`: the world has no implementation of skill `Teleport`"
+            "cannot run `Fetch`: the lab has no implementation of skill `Teleport`"
         );
     }
 

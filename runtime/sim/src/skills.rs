@@ -11,11 +11,27 @@ use crate::geometry::Pose2;
 use crate::nav::{NavProfile, MOVE_PROFILE, SAFE_MOVE_PROFILE};
 use crate::record::EventKind;
 use crate::spec::Role;
-use crate::world::{ArmConfig, NavStatus, ObjectRef, SimWorld};
+use crate::world::{ArmConfig, NavStatus, ObjectRef, SignatureSpec, SimWorld, LOCATION, OBJECT};
 use policyc_ir::model::EntityId;
 use policyc_runtime::skill::{Skill, Status, World};
 
-/// A fresh instance of the skill called `name`.
+/// The signature of every skill [`maybe_skill`] implements. `Search` has two arities: the
+/// stdlib's `Search(o)` (look for one cube's marker) and the paper's parameterless `Search`
+/// (look until the marker of every cube the policy names has been seen).
+pub(crate) const SKILLS: &[SignatureSpec] = &[
+    ("MoveTo", &[("target", LOCATION)]),
+    ("SafeMoveTo", &[("target", LOCATION)]),
+    ("Pick", &[("o", OBJECT)]),
+    ("Place", &[("o", OBJECT), ("at", LOCATION)]),
+    ("TuckArm", &[]),
+    ("Search", &[("o", OBJECT)]),
+    ("Search", &[]),
+    ("Recharge", &[]),
+    ("Dock", &[]),
+    ("ShutDown", &[]),
+];
+
+/// A fresh instance of the skill called `name` (one object serves every arity of the name).
 pub(crate) fn maybe_skill(name: &str) -> Option<Box<dyn Skill<SimWorld>>> {
     Some(match name {
         "MoveTo" => Box::new(MoveTo::new("MoveTo", MOVE_PROFILE)),
@@ -448,12 +464,14 @@ enum SearchPhase {
 const INSPECT_SECONDS: f64 = 0.5;
 
 /// Visit the fetch tables' viewpoints (nearest first), look at each with the wrist camera,
-/// and stop when the target's marker is seen (markers of other cubes seen on the way are
-/// found too). Fails with "marker not found" after the last viewpoint.
+/// and stop when the targets' markers are seen (markers of other cubes seen on the way are
+/// found too). `Search(o)` targets one cube; the paper's parameterless `Search` every cube the
+/// policy names. Fails with "marker not found" after the last viewpoint.
 #[derive(Debug)]
 pub struct Search {
     run: Run,
-    cube: usize,
+    /// The cubes whose markers this call looks for.
+    targets: Vec<usize>,
     /// The tour: a surface and the pose to look at it from.
     viewpoints: Vec<(usize, Pose2)>,
     next: usize,
@@ -465,7 +483,7 @@ impl Default for Search {
     fn default() -> Self {
         Search {
             run: Run { label: "Search", reason: None },
-            cube: 0,
+            targets: Vec::new(),
             viewpoints: Vec::new(),
             next: 0,
             restore: ArmConfig::Tucked,
@@ -484,7 +502,25 @@ impl Search {
                 return SearchPhase::Driving;
             }
         }
-        SearchPhase::Failed("marker not found".to_string())
+        SearchPhase::Failed(self.not_found(world))
+    }
+
+    fn all_found(&self, world: &SimWorld) -> bool {
+        self.targets.iter().all(|&c| world.found(ObjectRef::Cube(c)))
+    }
+
+    /// "marker not found", naming the cubes still unseen when several were looked for.
+    fn not_found(&self, world: &SimWorld) -> String {
+        if self.targets.len() <= 1 {
+            return "marker not found".to_string();
+        }
+        let missing: Vec<String> = self
+            .targets
+            .iter()
+            .filter(|&&c| !world.found(ObjectRef::Cube(c)))
+            .map(|&c| format!("`{}`", world.object_name(ObjectRef::Cube(c))))
+            .collect();
+        format!("markers of {} not found", missing.join(", "))
     }
 }
 
@@ -493,12 +529,20 @@ impl Skill<SimWorld> for Search {
         self.run.started(world, args);
         self.next = 0;
         self.restore = world.arm_home();
-        self.phase = match world.arg(args, 0) {
+        let targets = if args.is_empty() {
+            Ok(world.bound_cubes())
+        } else {
+            match world.arg(args, 0) {
+                Err(reason) => Err(reason),
+                Ok(ObjectRef::Surface(_)) => Err("Search looks for a cube's marker".to_string()),
+                Ok(ObjectRef::Cube(c)) => Ok(vec![c]),
+            }
+        };
+        self.phase = match targets {
             Err(reason) => SearchPhase::Failed(reason),
-            Ok(ObjectRef::Surface(_)) => SearchPhase::Failed("Search looks for a cube's marker".to_string()),
-            Ok(ObjectRef::Cube(c)) => {
-                self.cube = c;
-                if world.found(ObjectRef::Cube(c)) {
+            Ok(targets) => {
+                self.targets = targets;
+                if self.all_found(world) {
                     SearchPhase::Done
                 } else {
                     // Greedy nearest-first tour from where the robot stands: tables not yet
@@ -578,7 +622,7 @@ impl Skill<SimWorld> for Search {
                 if let Some(&(surface, _)) = self.next.checked_sub(1).and_then(|i| self.viewpoints.get(i)) {
                     world.note_inspected(surface);
                 }
-                if world.found(ObjectRef::Cube(self.cube)) {
+                if self.all_found(world) {
                     // `Found` is true from this tick: succeed now, the arm folds back meanwhile.
                     world.begin_arm(self.restore);
                     return self.run.succeed(world);

@@ -17,7 +17,7 @@ use crate::skills;
 use crate::spec::{FileError, Role};
 use policyc_ir::model::{EntityId, Model};
 use policyc_runtime::rng::SplitMix64;
-use policyc_runtime::skill::{ConditionFn, Skill, World};
+use policyc_runtime::skill::{ConditionFn, Implemented, Signature, Skill, World};
 use rapier3d::prelude::*;
 use std::fmt;
 use std::sync::Arc;
@@ -1358,12 +1358,69 @@ impl SimWorld {
         true
     }
 
-    /// The names of the skills this world implements.
-    pub const SKILLS: &'static [&'static str] =
-        &["MoveTo", "SafeMoveTo", "Pick", "Place", "TuckArm", "Search", "Recharge", "Dock", "ShutDown"];
-    /// The names of the conditions this world implements.
-    pub const CONDITIONS: &'static [&'static str] =
-        &["RobotAt", "InHand", "ObjectAt", "BatteryOk", "Found", "Docked", "ArmTucked", "Safe"];
+    /// The skills this world implements, with their parameters' kinds (see [`OBJECT`] and
+    /// [`LOCATION`]); declared next to the implementations in `skills.rs`.
+    pub const SKILLS: &'static [SignatureSpec] = skills::SKILLS;
+    /// The conditions this world implements, with their parameters' kinds. `Found` has two
+    /// arities: `Found(o)` (that cube's marker has been seen) and the paper's parameterless
+    /// `Found` (every cube the policy names has been seen).
+    pub const CONDITIONS: &'static [SignatureSpec] = &[
+        ("RobotAt", &[("target", LOCATION)]),
+        ("InHand", &[("o", OBJECT)]),
+        ("ObjectAt", &[("o", OBJECT), ("at", LOCATION)]),
+        ("BatteryOk", &[]),
+        ("Found", &[("o", OBJECT)]),
+        ("Found", &[]),
+        ("Docked", &[]),
+        ("ArmTucked", &[]),
+        ("Safe", &[]),
+    ];
+
+    /// Every cube some policy entity is bound to, in the lab's order, once each.
+    pub(crate) fn bound_cubes(&self) -> Vec<usize> {
+        let mut cubes: Vec<usize> = self
+            .bindings
+            .iter()
+            .filter_map(|b| match b {
+                Some(ObjectRef::Cube(c)) => Some(*c),
+                _ => None,
+            })
+            .collect();
+        cubes.sort_unstable();
+        cubes.dedup();
+        cubes
+    }
+
+    /// The paper's parameterless `Found`: the marker of every cube the policy names has been seen.
+    pub fn all_found(&self) -> bool {
+        self.bindings.iter().all(|b| match b {
+            Some(ObjectRef::Cube(c)) => self.cubes[*c].found,
+            _ => true,
+        })
+    }
+}
+
+/// A skill or condition signature of the lab: its name and its parameters' (name, kind).
+pub type SignatureSpec = (&'static str, &'static [(&'static str, &'static str)]);
+
+/// The lab's kind of a cube: `Pick`'s object, `Found`'s marker. A policy parameter fits it
+/// when its type, or a supertype, is named `Object`; an entity passed to it must name a cube.
+pub const OBJECT: &str = "Object";
+/// The lab's kind of a place the base can go to: a table, a station, or a cube (the table it
+/// lies on). A policy parameter fits it when its type, or a supertype, is named `Location`.
+pub const LOCATION: &str = "Location";
+
+fn signatures(specs: &[SignatureSpec]) -> Vec<Signature> {
+    specs.iter().map(|(name, params)| Signature::new(name, params)).collect()
+}
+
+fn role_noun(role: Role) -> &'static str {
+    match role {
+        Role::Fetch => "fetch table",
+        Role::Delivery => "delivery station",
+        Role::Recharge => "recharge station",
+        Role::Dock => "inspection table",
+    }
 }
 
 /// A condition over bound arguments: unbound or ill-typed arguments make it false.
@@ -1372,6 +1429,30 @@ fn unary(check: fn(&SimWorld, ObjectRef) -> bool) -> ConditionFn<SimWorld> {
 }
 
 impl World for SimWorld {
+    fn description(&self) -> String {
+        if self.lab.spec.name == "lab" {
+            "the lab".to_string()
+        } else {
+            format!("the world `{}`", self.lab.spec.name)
+        }
+    }
+
+    fn implemented(&self) -> Implemented {
+        Implemented { skills: signatures(SimWorld::SKILLS), conditions: signatures(SimWorld::CONDITIONS) }
+    }
+
+    fn check_argument(&self, kind: &str, entity: EntityId) -> Result<(), String> {
+        let object = self.object_of(entity)?;
+        match (kind, object) {
+            (LOCATION, _) | (OBJECT, ObjectRef::Cube(_)) => Ok(()),
+            (OBJECT, ObjectRef::Surface(s)) => {
+                let surface = &self.lab.spec.surfaces[s];
+                Err(format!("`{}` is a {} of {}, not a cube", surface.name, role_noun(surface.role), self.description()))
+            }
+            (other, _) => Err(format!("{} has no kind `{other}`", self.description())),
+        }
+    }
+
     fn maybe_skill(&self, name: &str) -> Option<Box<dyn Skill<Self>>> {
         skills::maybe_skill(name)
     }
@@ -1386,7 +1467,10 @@ impl World for SimWorld {
                     _ => false,
                 })
             }
-            "Found" => unary(SimWorld::found),
+            "Found" => Box::new(|w: &SimWorld, args: &[EntityId]| match args {
+                [] => w.all_found(),
+                _ => w.arg(args, 0).is_ok_and(|o| w.found(o)),
+            }),
             "BatteryOk" => Box::new(|w: &SimWorld, _: &[EntityId]| w.battery_ok()),
             "Docked" => Box::new(|w: &SimWorld, _: &[EntityId]| w.docked()),
             "ArmTucked" => Box::new(|w: &SimWorld, _: &[EntityId]| w.arm_tucked()),

@@ -222,7 +222,7 @@ fn the_emergency_stop_shuts_the_robot_down_and_the_task_resumes_after_release() 
 #[test]
 fn the_five_cube_task_searches_fetches_every_cube_and_docks() {
     let lab = lab();
-    let example = example("five_cubes.pol");
+    let example = example("five_cubes_per_object.pol");
     let (summary, world, _) = run_in_lab(&lab, &example, "bt", "nominal", 0);
     assert!(summary.is_success(), "{}", summary.reason);
     let spec = &world.lab().spec;
@@ -232,4 +232,40 @@ fn the_five_cube_task_searches_fetches_every_cube_and_docks() {
     }
     assert!(world.docked());
     assert!(summary.skills.keys().any(|k| k.starts_with("Search(")), "{:?}", summary.skills);
+}
+
+/// The paper's Experiment 4 (`five_cubes.pol`, `five_cubes_recharge.pol`): one parameterless
+/// Search for every marker. Both reach their goal in the lab on every reactive target, with
+/// exactly one successful Search that found all five cubes; the recharge variant also under
+/// `battery-drain` (`five_cubes.pol` has no Recharge and runs the battery flat there, see
+/// `matrix.rs`).
+#[test]
+fn the_papers_five_cube_tasks_search_once_for_every_marker_on_every_reactive_target() {
+    let lab = lab();
+    let cases = [
+        ("five_cubes.pol", "nominal"),
+        ("five_cubes_recharge.pol", "nominal"),
+        ("five_cubes_recharge.pol", "battery-drain"),
+    ];
+    for (file, scenario) in cases {
+        let example = example(file);
+        assert_eq!(example.bt.len(), if file == "five_cubes.pol" { 77 } else { 80 }, "{file}");
+        for target in ["bt", "fsm", "hfsm"] {
+            let what = format!("{file} {target} {scenario}");
+            let (summary, world, _) = run_in_lab(&lab, &example, target, scenario, 0);
+            assert!(summary.is_success(), "{what}: {:?} {}", summary.outcome, summary.reason);
+            let search = summary.skills.get("Search").unwrap_or_else(|| panic!("{what}: {:?}", summary.skills));
+            assert_eq!((search.successes, search.failures), (1, 0), "{what}: one tour found every marker");
+            assert!(world.all_found(), "{what}");
+            let spec = &world.lab().spec;
+            let delivery = spec.maybe_surface("delivery").expect("delivery");
+            for c in 0..spec.cubes.len() {
+                assert_eq!(world.surface_under_cube(c), Some(delivery), "{what}: {} delivered", spec.cubes[c].name);
+            }
+            assert!(world.docked(), "{what}");
+            if scenario == "battery-drain" {
+                assert!(world.stats().recharges >= 1, "{what}: the drained battery was recharged");
+            }
+        }
+    }
 }

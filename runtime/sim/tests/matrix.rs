@@ -308,9 +308,10 @@ fn describe(case: &Case) -> String {
 
 /// The combinations the matrix leaves out because the policy lacks a skill the disturbance
 /// calls for. Written out, so a change to the examples or the rule shows here.
-const SKIPPED: [(&str, &str); 4] = [
+const SKIPPED: [(&str, &str); 5] = [
     ("fetch.pol", "battery-drain"),
     ("five_cubes.pol", "battery-drain"),
+    ("five_cubes_per_object.pol", "battery-drain"),
     ("safe_move.pol", "battery-drain"),
     ("tuck_arm.pol", "battery-drain"),
 ];

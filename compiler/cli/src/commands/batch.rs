@@ -123,11 +123,13 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
             eprintln!("error: {err}");
             return Ok(ExitCode::from(1));
         }
+        // Every target uses the same skills and conditions, so the first mismatching target's
+        // diagnostics are all of them.
         for &target in &args.targets {
-            if let Err(missing) =
+            if let Err(error) =
                 policyc_runtime::Session::new(&policy_of(target), model, &probe, &RunConfig::default())
             {
-                eprintln!("error: cannot run `{}`: {missing}", bt.task);
+                super::run::print_binding_error(&analysis, &error, format);
                 return Ok(ExitCode::from(1));
             }
         }

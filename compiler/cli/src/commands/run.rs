@@ -4,9 +4,10 @@
 //!
 //! Exit codes: 0 when the run succeeded and the goal holds at the end; 3 when it ran but ended
 //! otherwise (failure, tick limit, chattering); 1 for errors in the policy (including names the
-//! world does not know); 2 for usage and I/O errors.
+//! world does not know, and skills or conditions the world does not implement as declared:
+//! every mismatch is a diagnostic, before the first tick); 2 for usage and I/O errors.
 
-use super::{analyze_for_task, expect_bt, options};
+use super::{analyze_for_task, expect_bt, options, print_diagnostic_list, print_diagnostics};
 use crate::io::{read_source, write_atomically, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
@@ -117,8 +118,8 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
         };
         let summary = match result {
             Ok(summary) => summary,
-            Err(missing) => {
-                eprintln!("error: cannot run `{}`: {missing}", policy.task_name());
+            Err(error) => {
+                print_binding_error(&analysis, &error, format);
                 return Ok(ExitCode::from(1));
             }
         };
@@ -179,6 +180,10 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
         Err(EpisodeError::Scenario(err)) => {
             return Err(CliError(format!("scenario `{}`: {err}", args.scenario)))
         }
+        Err(EpisodeError::Signatures { error, .. }) => {
+            print_binding_error(&analysis, &error, format);
+            return Ok(ExitCode::from(1));
+        }
         Err(err) => {
             eprintln!("error: {err}");
             return Ok(ExitCode::from(1));
@@ -196,6 +201,20 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
         write_atomically(path, svg.as_bytes())?;
     }
     Ok(exit_for(summary))
+}
+
+/// Print why the policy cannot be bound to the world: one diagnostic per mismatch. In JSON the
+/// analysis' warnings (not printed yet) go into the same array, so stdout stays one document.
+pub fn print_binding_error(
+    analysis: &policyc_sema::Analysis,
+    error: &policyc_runtime::BindingError,
+    format: MessageFormat,
+) {
+    if format == MessageFormat::Json {
+        print_diagnostics(analysis, &error.diagnostics(), format);
+    } else {
+        print_diagnostic_list(&analysis.sources, &error.diagnostics(), format);
+    }
 }
 
 fn run_config(max_ticks: u64) -> RunConfig {

@@ -16,7 +16,7 @@ use policyc_ir::model::{AtomPattern, EntityId, GoalKind, GroundAtom, Model, Patt
 pub use crate::rng::SplitMix64;
 pub use scenario::{AtomQuery, Disturbance, DisturbanceKind, Scenario, ScenarioError};
 
-use crate::skill::{ConditionFn, Skill, Status, World};
+use crate::skill::{ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World};
 
 /// Ticks per call of a skill the scenario does not override. Names are the stdlib's skills;
 /// any other skill takes [`DEFAULT_DURATION`].
@@ -174,7 +174,25 @@ pub struct SymbolicWorld {
     rng: SplitMix64,
     /// Skill names this world pretends not to implement (to test binding).
     unimplemented: BTreeSet<String>,
+    /// What the world implements: exactly the model's skills and conditions, each parameter's
+    /// kind being its declared type's name (so the signature check always passes).
+    implemented: Implemented,
     calls: Vec<Call>,
+}
+
+/// The model's declarations as signatures (parameter kinds are type names).
+fn model_signatures(model: &Model) -> Implemented {
+    let signature = |name: &str, params: &[policyc_ir::model::ParamDef]| Signature {
+        name: name.to_string(),
+        params: params
+            .iter()
+            .map(|p| ParamSignature { name: p.name.clone(), kind: model.ty(p.ty).name.clone() })
+            .collect(),
+    };
+    Implemented {
+        skills: model.skills.iter().map(|s| signature(&s.name, &s.params)).collect(),
+        conditions: model.conditions.iter().map(|c| signature(&c.name, &c.params)).collect(),
+    }
 }
 
 impl SymbolicWorld {
@@ -217,6 +235,7 @@ impl SymbolicWorld {
             random_failures: scenario.random_failures,
             rng: SplitMix64::new(seed),
             unimplemented: BTreeSet::new(),
+            implemented: model_signatures(model),
             calls: Vec::new(),
         };
         for task in &model.tasks {
@@ -450,6 +469,16 @@ impl Skill<SymbolicWorld> for SymbolicSkill {
 }
 
 impl World for SymbolicWorld {
+    fn description(&self) -> String {
+        "the symbolic world".to_string()
+    }
+
+    fn implemented(&self) -> Implemented {
+        let mut implemented = self.implemented.clone();
+        implemented.skills.retain(|skill| !self.unimplemented.contains(&skill.name));
+        implemented
+    }
+
     fn maybe_skill(&self, name: &str) -> Option<Box<dyn Skill<Self>>> {
         if self.unimplemented.contains(name) {
             return None;

@@ -394,6 +394,12 @@ impl Skill<Monitor> for MonitoredSkill {
 }
 
 impl World for Monitor {
+    fn description(&self) -> String {
+        self.inner.description()
+    }
+    fn implemented(&self) -> policyc_runtime::Implemented {
+        self.inner.implemented()
+    }
     fn maybe_skill(&self, name: &str) -> Option<Box<dyn Skill<Self>>> {
         let inner = self.inner.maybe_skill(name)?;
         self.skills_created.set(self.skills_created.get() + 1);
