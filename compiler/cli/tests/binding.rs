@@ -37,8 +37,8 @@ fn policy_file(name: &str, source: &str) -> (PathBuf, String) {
     (dir, file.display().to_string())
 }
 
-/// A self-contained fetch domain the lab implements exactly, with `{pick}` as Pick's header
-/// and `{extra}` appended (entities, tasks).
+/// A self-contained fetch domain the lab implements exactly, with `{pick}` as Pick's
+/// declaration and `{extra}` appended (entities, tasks).
 fn domain(pick: &str, extra: &str) -> String {
     format!(
         "type Location\ntype Object: Location\n\
@@ -46,11 +46,16 @@ fn domain(pick: &str, extra: &str) -> String {
          condition ObjectAt(o: Object, at: Location)\n\
          skill MoveTo(target: Location) {{ post RobotAt(target) }}\n\
          {pick}\n\
-         skill Place(o: Object, at: Location) {{ pre InHand(o), RobotAt(at) post ObjectAt(o, at) del InHand(o) }}\n\
+         {PLACE}\n\
          {extra}"
     )
 }
 
+const PLACE: &str =
+    "skill Place(o: Object, at: Location) { pre InHand(o), RobotAt(at) post ObjectAt(o, at) del InHand(o) }";
+/// Place without its location (the one-argument form the lab does not implement).
+const PLACE_ONE: &str =
+    "skill Place(o: Object) { pre InHand(o), RobotAt(delivery) post ObjectAt(o, delivery) del InHand(o) }";
 const PICK: &str = "skill Pick(o: Object) { pre RobotAt(o) post InHand(o) del ObjectAt(o, _) }";
 const FETCH: &str = "entity cube: Object\nentity delivery: Location\ntask Fetch { goal ObjectAt(cube, delivery) }\n";
 
@@ -98,13 +103,14 @@ fn an_unknown_skill_is_refused_at_its_declaration() {
 
 #[test]
 fn a_wrong_arity_shows_the_labs_signature_and_the_policys() {
-    let pick = "skill Pick(o: Object, at: Location) { pre RobotAt(at) post InHand(o) del ObjectAt(o, at) }";
-    let (_, err) = refused("arity", &(domain(pick, "") + FETCH), "short");
+    let (_, err) = refused("arity", &(domain(PICK, "") + FETCH).replace(PLACE, PLACE_ONE), "short");
     let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "exactly one mismatch: {err}");
-    assert!(lines[0].contains(":7:7: error[implementation-arity-mismatch]"), "{err}");
+    assert!(lines[0].contains(":8:7: error[implementation-arity-mismatch]"), "{err}");
     assert!(
-        lines[0].contains("the lab's `Pick` takes (o: Object); this policy declares `Pick(o: Object, at: Location)`"),
+        lines[0].contains(
+            "the lab's `Place` takes (o: Object, at: Location); this policy declares `Place(o: Object)`"
+        ),
         "{err}"
     );
 }
@@ -151,9 +157,9 @@ fn an_unknown_condition_is_refused_at_its_declaration() {
 
 #[test]
 fn every_mismatch_is_listed_at_once_in_json() {
-    let pick = "skill Pick(o: Object, at: Location) { pre RobotAt(at) post InHand(o) del ObjectAt(o, at) }";
-    let source = domain(pick, "condition GripperOpen\nskill OpenGripper { post GripperOpen }\n")
-        .replace("pre InHand(o), RobotAt(at)", "pre GripperOpen, InHand(o), RobotAt(at)")
+    let source = domain(PICK, "condition GripperOpen\nskill OpenGripper { post GripperOpen }\n")
+        .replace(PLACE, PLACE_ONE)
+        .replace("pre InHand(o), RobotAt(delivery)", "pre GripperOpen, InHand(o), RobotAt(delivery)")
         + "entity fetch_table1: Object\nentity delivery: Location\ntask Fetch { goal ObjectAt(fetch_table1, delivery) }\n";
     let (out, _) = refused("all", &source, "json");
     let records: serde_json::Value = serde_json::from_str(&out).expect("one JSON document on stdout");
@@ -168,8 +174,8 @@ fn every_mismatch_is_listed_at_once_in_json() {
     assert_eq!(
         codes,
         [
-            "implementation-arity-mismatch", // Pick
-            "implementation-kind-mismatch",  // fetch_table1 as Place's / ObjectAt's object
+            "implementation-arity-mismatch", // Place
+            "implementation-kind-mismatch",  // fetch_table1 as Pick's / ObjectAt's object
             "unimplemented-condition",       // GripperOpen
             "unimplemented-skill",           // OpenGripper
         ],
@@ -179,8 +185,7 @@ fn every_mismatch_is_listed_at_once_in_json() {
 
 #[test]
 fn batch_refuses_a_mismatch_once_before_any_episode() {
-    let pick = "skill Pick(o: Object, at: Location) { pre RobotAt(at) post InHand(o) del ObjectAt(o, at) }";
-    let (dir, file) = policy_file("batch", &(domain(pick, "") + FETCH));
+    let (dir, file) = policy_file("batch", &(domain(PICK, "") + FETCH).replace(PLACE, PLACE_ONE));
     let out = policyc(&["batch", &file, "--targets", "bt,fsm", "--episodes", "3", "--message-format", "short"]);
     assert_eq!(out.status.code(), Some(1), "{}{}", stdout(&out), stderr(&out));
     assert_eq!(stderr(&out).matches("error[implementation-arity-mismatch]").count(), 1, "{}", stderr(&out));
@@ -190,8 +195,7 @@ fn batch_refuses_a_mismatch_once_before_any_episode() {
 
 #[test]
 fn the_symbolic_world_implements_exactly_what_the_policy_declares() {
-    let pick = "skill Pick(o: Object, at: Location) { pre RobotAt(at) post InHand(o) del ObjectAt(o, at) }";
-    let (dir, file) = policy_file("symbolic", &(domain(pick, "") + FETCH));
+    let (dir, file) = policy_file("symbolic", &(domain(PICK, "") + FETCH).replace(PLACE, PLACE_ONE));
     let out = policyc(&["run", &file, "--target", "bt", "--world", "symbolic"]);
     assert_eq!(out.status.code(), Some(0), "{}{}", stdout(&out), stderr(&out));
     let _ = std::fs::remove_dir_all(&dir);

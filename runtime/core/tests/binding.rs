@@ -108,7 +108,7 @@ fn a_parameter_type_is_checked_through_its_supertypes() {
     let kinds: Vec<Code> = error.diagnostics().iter().map(|d| d.code).collect();
     assert_eq!(kinds, [Code::ImplementationKindMismatch, Code::ImplementationKindMismatch]);
     let labels = &error.diagnostics()[0].labels;
-    assert_eq!(&source[labels[0].span.range()], "c: Cube");
+    assert_eq!(&source[labels[0].span.range()], "c", "at the parameter");
     assert!(matches!(&error.mismatches[0], Mismatch::ParamKind { params, .. } if params.len() == 1));
 }
 
