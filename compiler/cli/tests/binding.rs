@@ -95,10 +95,10 @@ fn an_unknown_skill_is_refused_at_its_declaration() {
     let source = domain(PICK, "skill Teleport(o: Object, at: Location) { post ObjectAt(o, at) cost 0 }\n")
         + FETCH;
     let (_, err) = refused("unknown-skill", &source, "human");
-    assert!(err.contains("error[unimplemented-skill]"), "{err}");
+    assert!(err.contains("[unimplemented-skill] Error"), "{err}");
     assert!(err.contains("the lab has no implementation of skill `Teleport`"), "{err}");
     assert!(err.contains("`Pick(o: Object)`") && err.contains("`Search`"), "the note lists the lab's skills: {err}");
-    assert!(err.contains("help:"), "{err}");
+    assert!(err.contains("Help: use one of the skills the lab implements"), "{err}");
 }
 
 #[test]
@@ -121,7 +121,7 @@ fn a_parameter_type_that_is_not_the_labs_kind_is_refused() {
     // InHand(o) needs an Object argument, so keep the model well typed: InHand over Location.
     let source = domain(pick, FETCH).replace("condition InHand(o: Object)", "condition InHand(o: Location)");
     let (_, err) = refused("kind", &source, "human");
-    assert!(err.contains("error[implementation-kind-mismatch]"), "{err}");
+    assert!(err.contains("[implementation-kind-mismatch] Error"), "{err}");
     assert!(err.contains("the lab's `Pick` takes (o: Object); this policy declares `Pick(o: Location)`"), "{err}");
     assert!(err.contains("the lab's `InHand` takes (o: Object); this policy declares `InHand(o: Location)`"), "{err}");
     assert!(err.contains("`Location` is not `Object` or a subtype of it"), "{err}");
@@ -151,7 +151,7 @@ fn an_unknown_condition_is_refused_at_its_declaration() {
         .replace("condition InHand(o: Object)", "condition Holding(o: Object)")
         .replace("InHand(o)", "Holding(o)");
     let (_, err) = refused("unknown-condition", &source, "human");
-    assert!(err.contains("error[unimplemented-condition]"), "{err}");
+    assert!(err.contains("[unimplemented-condition] Error"), "{err}");
     assert!(err.contains("the lab has no implementation of condition `Holding`"), "{err}");
 }
 
