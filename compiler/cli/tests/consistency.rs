@@ -109,7 +109,9 @@ fn verify_refuses_zero_samples() {
 fn max_time_must_be_a_positive_finite_number() {
     for bad in ["nan", "NaN", "inf", "-inf", "-1", "0", "soon"] {
         for command in ["run", "batch"] {
-            let mut args = vec![command, "examples/fetch.pol", "--max-time", bad];
+            // `--max-time=-1`: a separate `-1` would be read as a flag.
+            let option = format!("--max-time={bad}");
+            let mut args = vec![command, "examples/fetch.pol", option.as_str()];
             if command == "run" {
                 args.extend(["--target", "bt"]);
             }
