@@ -23,7 +23,8 @@ fn unknown_types(count: usize) -> String {
 
 fn bench_rendering(c: &mut Criterion) {
     let options = policyc_sema::Options::default();
-    let analysis = policyc_sema::analyze("unknown.pol", &unknown_types(10_000), &policyc_sema::Stdlib, options);
+    let analysis =
+        policyc_sema::analyze("unknown.pol", &unknown_types(10_000), &policyc_sema::Stdlib, options);
     assert_eq!(analysis.diagnostics.len(), 10_000);
     let mut group = c.benchmark_group("render");
     group.sample_size(20);
@@ -42,8 +43,14 @@ fn bench_rendering(c: &mut Criterion) {
     group.bench_function("human_400kb_line", |b| {
         b.iter(|| {
             let mut out = Vec::new();
-            write_diagnostics(&mut out, &analysis.sources, &analysis.diagnostics, MessageFormat::Human, false)
-                .unwrap();
+            write_diagnostics(
+                &mut out,
+                &analysis.sources,
+                &analysis.diagnostics,
+                MessageFormat::Human,
+                false,
+            )
+            .unwrap();
             out.len()
         })
     });

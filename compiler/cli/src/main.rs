@@ -76,7 +76,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let format = cli.message_format;
     let result = match cli.command {
-        Command::Check { files, allow, task } => commands::check::run(&files, &allow, task.as_deref(), format),
+        Command::Check { files, allow, task } => {
+            commands::check::run(&files, &allow, task.as_deref(), format)
+        }
         Command::Fmt { files, check } => commands::fmt::run(&files, check, format),
         Command::Compile(args) => commands::compile::run(&args, format),
         Command::Run(args) => commands::run::run(&args, format),

@@ -130,7 +130,8 @@ fn write_human(
     if let Some(help) = &diagnostic.help {
         report = report.with_help(cap_text(help));
     }
-    let cache = ariadne::sources(excerpts.files.into_iter().map(|(file, excerpt)| (name_of(file), excerpt.text)));
+    let cache =
+        ariadne::sources(excerpts.files.into_iter().map(|(file, excerpt)| (name_of(file), excerpt.text)));
     report.finish().write(cache, out)
 }
 
@@ -200,7 +201,11 @@ impl ShownLine {
 }
 
 impl Excerpts {
-    fn new(sources: &SourceMap, spans: &[(FileId, usize, usize)], primary: (FileId, usize, usize)) -> Excerpts {
+    fn new(
+        sources: &SourceMap,
+        spans: &[(FileId, usize, usize)],
+        primary: (FileId, usize, usize),
+    ) -> Excerpts {
         let mut points: BTreeMap<FileId, BTreeMap<usize, Vec<usize>>> = BTreeMap::new();
         for &(file, start, end) in spans {
             let source = sources.get(file);
@@ -306,7 +311,8 @@ impl Excerpt {
 /// [`WINDOW_BEFORE`] characters before it when the line allows.
 fn window_around(content: &str, anchor: usize) -> (usize, usize) {
     let anchor = (0..=anchor.min(content.len())).rev().find(|&i| content.is_char_boundary(i)).unwrap_or(0);
-    let before: Vec<usize> = content[..anchor].char_indices().rev().take(WINDOW_BEFORE).map(|(i, _)| i).collect();
+    let before: Vec<usize> =
+        content[..anchor].char_indices().rev().take(WINDOW_BEFORE).map(|(i, _)| i).collect();
     let mut window_start = before.last().copied().unwrap_or(anchor);
     let mut taken = before.len();
     let mut window_end = anchor;

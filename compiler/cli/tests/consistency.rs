@@ -149,7 +149,11 @@ fn fmt_keeps_crlf_line_endings_and_a_byte_order_mark() {
         ("lf.pol", MESSY.to_string(), TIDY.to_string()),
         ("crlf.pol", MESSY.replace('\n', "\r\n"), TIDY.replace('\n', "\r\n")),
         ("bom.pol", format!("\u{feff}{MESSY}"), format!("\u{feff}{TIDY}")),
-        ("bom-crlf.pol", format!("\u{feff}{}", MESSY.replace('\n', "\r\n")), format!("\u{feff}{}", TIDY.replace('\n', "\r\n"))),
+        (
+            "bom-crlf.pol",
+            format!("\u{feff}{}", MESSY.replace('\n', "\r\n")),
+            format!("\u{feff}{}", TIDY.replace('\n', "\r\n")),
+        ),
     ];
     for (name, before, after) in &cases {
         let path = dir.join(name);

@@ -26,9 +26,12 @@ fn error_reply(client: &mut Client) -> (Value, i64) {
 
 /// The server still answers: formatting a document needs a working loop and writer.
 fn still_serves(client: &mut Client) {
-    let edits = client.request("textDocument/formatting", json!({
-        "textDocument": { "uri": URI }, "options": { "tabSize": 4, "insertSpaces": true }
-    }));
+    let edits = client.request(
+        "textDocument/formatting",
+        json!({
+            "textDocument": { "uri": URI }, "options": { "tabSize": 4, "insertSpaces": true }
+        }),
+    );
     assert!(edits.is_array(), "{edits}");
     assert!(client.is_alive());
 }

@@ -33,14 +33,16 @@ pub struct DiffArgs {
 }
 
 pub fn run(args: &DiffArgs, message_format: MessageFormat) -> Result<ExitCode, CliError> {
-    let (old, old_task) = match analyze_for_task(&args.old, args.task.as_deref(), options(&args.allow), message_format)? {
-        Ok(found) => found,
-        Err(code) => return Ok(code),
-    };
-    let (new, new_task) = match analyze_for_task(&args.new, args.task.as_deref(), options(&args.allow), message_format)? {
-        Ok(found) => found,
-        Err(code) => return Ok(code),
-    };
+    let (old, old_task) =
+        match analyze_for_task(&args.old, args.task.as_deref(), options(&args.allow), message_format)? {
+            Ok(found) => found,
+            Err(code) => return Ok(code),
+        };
+    let (new, new_task) =
+        match analyze_for_task(&args.new, args.task.as_deref(), options(&args.allow), message_format)? {
+            Ok(found) => found,
+            Err(code) => return Ok(code),
+        };
     let report = diff(
         (expect_bt(&old, old_task)?, &old.model),
         (expect_bt(&new, new_task)?, &new.model),

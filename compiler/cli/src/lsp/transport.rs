@@ -46,9 +46,11 @@ pub fn stdio() -> io::Result<(Connection, Transport)> {
     std::thread::Builder::new().name("policyc-lsp-read".to_string()).spawn(move || {
         let stdin = io::stdin();
         let mut input = stdin.lock();
-        read_messages(&mut input, |message| to_server.send(message).is_ok(), |reply| {
-            write_frame(&mut io::stdout().lock(), reply)
-        });
+        read_messages(
+            &mut input,
+            |message| to_server.send(message).is_ok(),
+            |reply| write_frame(&mut io::stdout().lock(), reply),
+        );
     })?;
     Ok((server, Transport { writer }))
 }
