@@ -221,7 +221,7 @@ mod tests {
             b"Content-Length: 10\n\n{}",
             b"Content-Type: x\r\n\r\n{}",
             b"Content-Length: 100\r\n\r\n{\"jsonrpc\":\"2.0\"}",
-            b"Content-Length: 2\r\n",
+            b"Content-Length: 2\r\nno colon\r\n\r\n{}",
         ] {
             let mut input = frame(br#"{"jsonrpc":"2.0","method":"a"}"#);
             input.extend_from_slice(broken);
