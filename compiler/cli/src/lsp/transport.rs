@@ -46,9 +46,11 @@ pub fn stdio() -> io::Result<(Connection, Transport)> {
     std::thread::Builder::new().name("policyc-lsp-read".to_string()).spawn(move || {
         let stdin = io::stdin();
         let mut input = stdin.lock();
-        read_messages(&mut input, |message| to_server.send(message).is_ok(), |reply| {
-            write_frame(&mut io::stdout().lock(), reply)
-        });
+        read_messages(
+            &mut input,
+            |message| to_server.send(message).is_ok(),
+            |reply| write_frame(&mut io::stdout().lock(), reply),
+        );
     })?;
     Ok((server, Transport { writer }))
 }
@@ -219,7 +221,7 @@ mod tests {
             b"Content-Length: 10\n\n{}",
             b"Content-Type: x\r\n\r\n{}",
             b"Content-Length: 100\r\n\r\n{\"jsonrpc\":\"2.0\"}",
-            b"Content-Length: 2\r\n",
+            b"Content-Length: 2\r\nno colon\r\n\r\n{}",
         ] {
             let mut input = frame(br#"{"jsonrpc":"2.0","method":"a"}"#);
             input.extend_from_slice(broken);
