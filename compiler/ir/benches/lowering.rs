@@ -32,5 +32,26 @@ fn lowering_and_metrics(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, lowering_and_metrics);
+/// `always P(x) for x: T` over n entities, then `goal G` (issue 13's always_N.pol): lowering to
+/// the FSM and writing its text, whose guards repeat every earlier `always` goal. Printed in
+/// full the text was O(n³) (1,000 goals: 1.97 GB in 38 s); by reference it is one line per
+/// transition. Run: `cargo bench -p policyc-ir --bench lowering -- always`.
+fn always_goals_to_fsm_text(c: &mut Criterion) {
+    let mut group = c.benchmark_group("always->fsm text");
+    group.sample_size(10);
+    for goals in [100usize, 1_000] {
+        let case = common::many_always(goals);
+        group.throughput(Throughput::Elements(goals as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(goals), &case, |b, case| {
+            b.iter(|| {
+                let fsm = policyc_ir::lower::lower_fsm(&case.bt, &case.model);
+                let text = policyc_ir::emit::fsm::fsm_text(&fsm, &case.model);
+                black_box(text.len())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, lowering_and_metrics, always_goals_to_fsm_text);
 criterion_main!(benches);

@@ -484,6 +484,139 @@ impl Guards {
     }
 }
 
+/// Writes guards compactly. A guard whose flattened text would name more than
+/// [`GuardPrinter::INLINE_LIMIT`] conditions is written as a reference `g<N>` (`N`: its arena
+/// id) to a shared sub-formula, and [`GuardPrinter::definitions`] defines each referenced one
+/// once, in terms of its direct operands (themselves inlined or referenced). The guards of a
+/// task with many `always` goals repeat the conjunction of every earlier goal: printed in full,
+/// n goals give O(n³) text; by reference, one line per transition plus one per shared formula.
+/// Guards below the limit print exactly as [`Guards::display`].
+pub struct GuardPrinter<'a> {
+    guards: &'a Guards,
+    model: &'a Model,
+    syntax: GuardSyntax,
+    /// Conditions named by each formula's flattened text (an upper bound, capped).
+    leaves: Vec<u32>,
+    referenced: BTreeSet<GuardId>,
+}
+
+impl<'a> GuardPrinter<'a> {
+    /// Guards naming up to this many conditions print in full.
+    pub const INLINE_LIMIT: u32 = 24;
+
+    pub fn new(guards: &'a Guards, model: &'a Model, syntax: GuardSyntax) -> GuardPrinter<'a> {
+        let cap = GuardPrinter::INLINE_LIMIT + 1;
+        // The arena is in topological order: one pass front to back.
+        let mut leaves: Vec<u32> = Vec::with_capacity(guards.len());
+        for formula in &guards.nodes {
+            let count = match formula {
+                Formula::Const(_) | Formula::Atom(_) => 1,
+                Formula::Not(inner) => leaves[inner.index()],
+                Formula::And(children) | Formula::Or(children) => {
+                    children.iter().fold(0u32, |sum, c| sum.saturating_add(leaves[c.index()])).min(cap)
+                }
+            };
+            leaves.push(count);
+        }
+        GuardPrinter { guards, model, syntax, leaves, referenced: BTreeSet::new() }
+    }
+
+    fn is_inline(&self, id: GuardId) -> bool {
+        self.leaves.get(id.index()).is_some_and(|&n| n <= GuardPrinter::INLINE_LIMIT)
+    }
+
+    /// `g<N>`: the name of a shared sub-formula.
+    pub fn reference(id: GuardId) -> String {
+        format!("g{}", id.0)
+    }
+
+    /// The guard's text: in full when small, else a reference (remembered for
+    /// [`GuardPrinter::definitions`]).
+    pub fn write(&mut self, id: GuardId, out: &mut String) {
+        if self.is_inline(id) {
+            self.guards.write_formula(id, self.model, self.syntax, out);
+        } else {
+            self.write_reference(id, out);
+        }
+    }
+
+    /// [`GuardPrinter::write`] into a new string.
+    pub fn text(&mut self, id: GuardId) -> String {
+        let mut out = String::new();
+        self.write(id, &mut out);
+        out
+    }
+
+    fn write_reference(&mut self, id: GuardId, out: &mut String) {
+        self.referenced.insert(id);
+        out.push('g');
+        out.push_str(&id.0.to_string());
+    }
+
+    /// An operand of a definition: in full (parenthesised when composite) or a reference.
+    fn write_operand(&mut self, id: GuardId, out: &mut String) {
+        if self.is_inline(id) {
+            self.guards.write_operand(id, self.model, self.syntax, out);
+        } else {
+            self.write_reference(id, out);
+        }
+    }
+
+    /// Every referenced formula (and those its definition refers to), by increasing id, with
+    /// its definition: `(g17, "g12 and not P(e3)")`.
+    pub fn definitions(&mut self) -> Vec<(GuardId, String)> {
+        let (not, and, or) = match self.syntax {
+            GuardSyntax::Words => ("not ", " and ", " or "),
+            GuardSyntax::Code | GuardSyntax::Ecmascript => ("!", " && ", " || "),
+        };
+        let mut defined: BTreeSet<GuardId> = BTreeSet::new();
+        let mut out: Vec<(GuardId, String)> = Vec::new();
+        // Definitions refer only to smaller ids: the largest pending one is never needed again.
+        let mut pending = std::mem::take(&mut self.referenced);
+        while let Some(id) = pending.pop_last() {
+            if !defined.insert(id) {
+                continue;
+            }
+            let mut text = String::new();
+            match self.guards.formula(id).clone() {
+                Formula::Not(inner) => {
+                    text.push_str(not);
+                    self.write_operand(inner, &mut text);
+                }
+                Formula::And(children) | Formula::Or(children) => {
+                    let is_and = matches!(self.guards.formula(id), Formula::And(_));
+                    // Small operands of the same connective are spliced in, as `display` does.
+                    let mut operands: Vec<GuardId> = Vec::new();
+                    for child in children {
+                        if self.is_inline(child) {
+                            for operand in self.guards.flattened(child, is_and) {
+                                if !operands.contains(&operand) {
+                                    operands.push(operand);
+                                }
+                            }
+                        } else if !operands.contains(&child) {
+                            operands.push(child);
+                        }
+                    }
+                    for (i, operand) in operands.into_iter().enumerate() {
+                        if i > 0 {
+                            text.push_str(if is_and { and } else { or });
+                        }
+                        self.write_operand(operand, &mut text);
+                    }
+                }
+                Formula::Const(_) | Formula::Atom(_) => {
+                    self.guards.write_formula(id, self.model, self.syntax, &mut text);
+                }
+            }
+            pending.append(&mut self.referenced);
+            out.push((id, text));
+        }
+        out.reverse();
+        out
+    }
+}
+
 /// How [`Guards::display`] spells the connectives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GuardSyntax {
@@ -662,6 +795,22 @@ impl EdgeLabels {
     }
 }
 
+/// [`Fsm::outgoing_table`]: transition indices grouped by source state.
+#[derive(Clone, Debug)]
+pub struct OutgoingTable {
+    order: Vec<u32>,
+    starts: Vec<u32>,
+}
+
+impl OutgoingTable {
+    /// The transitions out of `source`, in the order it checks them.
+    pub fn of<'a>(&'a self, fsm: &'a Fsm, source: StateId) -> impl Iterator<Item = &'a Transition> + 'a {
+        let start = self.starts.get(source.index()).copied().unwrap_or(0) as usize;
+        let end = self.starts.get(source.index() + 1).copied().unwrap_or(0) as usize;
+        self.order.get(start..end).unwrap_or(&[]).iter().map(move |&i| &fsm.transitions[i as usize])
+    }
+}
+
 /// What the SELECTOR (with preemptions checked first) decides in one valuation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SelectorChoice {
@@ -694,9 +843,34 @@ impl Fsm {
         self.states.iter().position(|s| s.name == name).map(|i| StateId(i as u32))
     }
 
-    /// Transitions out of `source`, in the order it checks them.
+    /// Transitions out of `source`, in the order it checks them. A scan of every transition:
+    /// to visit every state's, build [`Fsm::outgoing_table`] once (a 1,000-`always`-goal FSM has
+    /// half a million transitions).
     pub fn outgoing(&self, source: StateId) -> impl Iterator<Item = &Transition> {
         self.transitions.iter().filter(move |t| t.source == source)
+    }
+
+    /// The transitions of every state, grouped by source in check order (a stable counting
+    /// sort, so it holds whatever order [`Fsm::transitions`] is in).
+    pub fn outgoing_table(&self) -> OutgoingTable {
+        let mut starts = vec![0u32; self.states.len() + 1];
+        for transition in &self.transitions {
+            if let Some(count) = starts.get_mut(transition.source.index() + 1) {
+                *count += 1;
+            }
+        }
+        for i in 1..starts.len() {
+            starts[i] += starts[i - 1];
+        }
+        let mut next = starts.clone();
+        let mut order = vec![0u32; starts.last().copied().unwrap_or(0) as usize];
+        for (index, transition) in self.transitions.iter().enumerate() {
+            if let Some(slot) = next.get_mut(transition.source.index()) {
+                order[*slot as usize] = index as u32;
+                *slot += 1;
+            }
+        }
+        OutgoingTable { order, starts }
     }
 
     /// The first preemption out of `source` whose guard holds: the runtime checks this before
@@ -730,7 +904,17 @@ impl Fsm {
 
     /// [`Fsm::selector_choice`] with guard values already computed by [`Guards::evaluate_all`].
     pub fn selector_choice_with(&self, selector: StateId, values: &[bool]) -> SelectorChoice {
-        for transition in self.outgoing(selector) {
+        Fsm::choice_among(self.outgoing(selector), values)
+    }
+
+    /// The first guarded transition among `transitions` (a SELECTOR's, in check order) whose
+    /// guard holds in `values`: what [`Fsm::selector_choice_with`] decides, for callers that
+    /// keep the SELECTOR's transitions from an [`OutgoingTable`] across many valuations.
+    pub fn choice_among<'a>(
+        transitions: impl IntoIterator<Item = &'a Transition>,
+        values: &[bool],
+    ) -> SelectorChoice {
+        for transition in transitions {
             if let Trigger::Guard { guard, .. } = transition.trigger {
                 if values.get(guard.index()).copied().unwrap_or(false) {
                     return SelectorChoice::Enter(transition.target);

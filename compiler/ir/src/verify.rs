@@ -9,7 +9,7 @@
 use crate::HashMap;
 
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::fsm::{Fsm, SelectorChoice, StateKind};
+use crate::fsm::{Fsm, SelectorChoice, StateKind, Transition};
 use crate::hfsm::{ContainerKind, Hfsm, Outcome};
 use crate::lower::{lower_fsm, lower_hfsm, tick_memoryless, AtomTable};
 use crate::model::{GroundAtom, Model};
@@ -114,8 +114,16 @@ fn bt_decision(bt: &Bt, index: &HashMap<&GroundAtom, usize>, values: &[bool]) ->
     }
 }
 
-fn fsm_decision(fsm: &Fsm, index: &HashMap<&GroundAtom, usize>, values: &[bool]) -> Decision {
-    match fsm.selector_choice(&mut |atom| index.get(atom).is_some_and(|&i| values[i])) {
+/// The FSM's SELECTOR decision; `selector`: its transitions in check order, looked up once
+/// (a scan of every transition per valuation made `verify` cubic in the `always` goals).
+fn fsm_decision(
+    fsm: &Fsm,
+    selector: &[&Transition],
+    index: &HashMap<&GroundAtom, usize>,
+    values: &[bool],
+) -> Decision {
+    let guard_values = fsm.guards.evaluate_all(&mut |atom| index.get(atom).is_some_and(|&i| values[i]));
+    match Fsm::choice_among(selector.iter().copied(), &guard_values) {
         SelectorChoice::Enter(state) => match fsm.state(state).kind {
             StateKind::Success => Decision::Success,
             StateKind::Selector => Decision::Failure,
@@ -157,6 +165,9 @@ pub fn verify_targets(bt: &Bt, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -
     let total: u64 = if exhaustive { 1u64 << k } else { options.samples };
     let mut state = options.seed | 1;
     let mut values = vec![false; k];
+    let table = fsm.outgoing_table();
+    let selector: Vec<&Transition> =
+        fsm.maybe_selector().map(|id| table.of(fsm, id).collect()).unwrap_or_default();
     for n in 0..total {
         if exhaustive {
             for (bit, value) in values.iter_mut().enumerate() {
@@ -173,7 +184,7 @@ pub fn verify_targets(bt: &Bt, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -
         }
         let expected = bt_decision(bt, &index, &values);
         for (target, got) in [
-            (Checked::Fsm, fsm_decision(fsm, &index, &values)),
+            (Checked::Fsm, fsm_decision(fsm, &selector, &index, &values)),
             (Checked::Hfsm, hfsm_decision(hfsm, &index, &values)),
         ] {
             if got != expected {

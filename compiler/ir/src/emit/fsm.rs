@@ -31,7 +31,9 @@ use std::fmt::Write;
 
 use serde_json::{json, Value};
 
-use crate::fsm::{Fsm, FsmFlavor, GuardRole, GuardSyntax, Outcome, PlanEnd, StateKind, Trigger};
+use crate::fsm::{
+    Fsm, FsmFlavor, GuardPrinter, GuardRole, GuardSyntax, Outcome, PlanEnd, StateKind, Trigger,
+};
 use crate::hfsm::{ContainerKind, FlatEdgeKind, FlatVertex, Hfsm, WireTarget};
 use crate::model::Model;
 
@@ -52,11 +54,11 @@ fn plan_end_name(end: PlanEnd) -> &'static str {
 }
 
 /// What a transition says in the text table: `success`, `when <guard>`, `preempt when <guard>`.
-fn trigger_text(fsm: &Fsm, model: &Model, trigger: &Trigger) -> String {
+fn trigger_text(printer: &mut GuardPrinter, trigger: &Trigger) -> String {
     match trigger {
         Trigger::Outcome(outcome) => outcome.name().to_string(),
         Trigger::Guard { guard, role } => {
-            let text = fsm.guards.display(*guard, model, GuardSyntax::Words);
+            let text = printer.text(*guard);
             match role {
                 GuardRole::Preempt => format!("preempt when {text}"),
                 GuardRole::Select | GuardRole::Done => format!("when {text}"),
@@ -92,16 +94,25 @@ pub fn fsm_text(fsm: &Fsm, model: &Model) -> String {
         fsm.transitions.len(),
         fsm.state(fsm.initial).name
     );
+    let table = fsm.outgoing_table();
+    let mut printer = GuardPrinter::new(&fsm.guards, model, GuardSyntax::Words);
     for id in fsm.state_ids() {
         let state = fsm.state(id);
         let _ = writeln!(out, "\nstate {} ({})", state.name, state_description(fsm, model, &state.kind));
-        for transition in fsm.outgoing(id) {
+        for transition in table.of(fsm, id) {
             let _ = writeln!(
                 out,
                 "  {} -> {}",
-                trigger_text(fsm, model, &transition.trigger),
+                trigger_text(&mut printer, &transition.trigger),
                 fsm.state(transition.target).name
             );
+        }
+    }
+    let definitions = printer.definitions();
+    if !definitions.is_empty() {
+        let _ = writeln!(out, "\nguards (shared sub-formulas of the guards above)");
+        for (id, text) in definitions {
+            let _ = writeln!(out, "  {} = {text}", GuardPrinter::reference(id));
         }
     }
     if fsm.plan.end != PlanEnd::Success {
@@ -137,6 +148,7 @@ pub fn fsm_dot(fsm: &Fsm, model: &Model) -> String {
         };
         let _ = writeln!(out, "  \"{}\" [shape={shape}];", dot_escape(&state.name));
     }
+    let mut printer = GuardPrinter::new(&fsm.guards, model, GuardSyntax::Words);
     for transition in &fsm.transitions {
         let source = dot_escape(&fsm.state(transition.source).name);
         let target = dot_escape(&fsm.state(transition.target).name);
@@ -145,12 +157,21 @@ pub fn fsm_dot(fsm: &Fsm, model: &Model) -> String {
                 format!("color={}, label=\"{}\"", outcome_colour(outcome), outcome.name())
             }
             Trigger::Guard { guard, role } => {
-                let text = dot_escape(&fsm.guards.display(guard, model, GuardSyntax::Words));
+                let text = dot_escape(&printer.text(guard));
                 let colour = if role == GuardRole::Preempt { "blue" } else { "black" };
                 format!("color={colour}, style=dashed, label=\"{text}\"")
             }
         };
         let _ = writeln!(out, "  \"{source}\" -> \"{target}\" [{attributes}];");
+    }
+    // Shared sub-formulas of large guards: one note listing their definitions.
+    let definitions = printer.definitions();
+    if !definitions.is_empty() {
+        let mut legend = String::new();
+        for (id, text) in definitions {
+            let _ = write!(legend, "{} = {text}\\l", GuardPrinter::reference(id));
+        }
+        let _ = writeln!(out, "  \"guards\" [shape=note, label=\"{}\"];", legend.replace('"', "\\\""));
     }
     out.push_str("}\n");
     out
@@ -162,6 +183,7 @@ fn span_json(span: policyc_syntax::Span) -> Value {
 
 /// The FSM as JSON (schema in the module documentation).
 pub fn fsm_json(fsm: &Fsm, model: &Model) -> Value {
+    let mut printer = GuardPrinter::new(&fsm.guards, model, GuardSyntax::Words);
     let states: Vec<Value> = fsm
         .state_ids()
         .map(|id| {
@@ -201,7 +223,7 @@ pub fn fsm_json(fsm: &Fsm, model: &Model) -> Value {
             match t.trigger {
                 Trigger::Outcome(outcome) => entry["event"] = json!(outcome.name()),
                 Trigger::Guard { guard, role } => {
-                    entry["guard"] = json!(fsm.guards.display(guard, model, GuardSyntax::Words));
+                    entry["guard"] = json!(printer.text(guard));
                     entry["role"] = json!(serde_json::to_value(role).unwrap_or(Value::Null));
                 }
             }
@@ -218,14 +240,21 @@ pub fn fsm_json(fsm: &Fsm, model: &Model) -> Value {
             _ => None,
         })
         .collect();
-    json!({
+    let mut value = json!({
         "target": flavor_name(fsm),
         "task": fsm.task,
         "initial": fsm.state(fsm.initial).name,
         "plan": {"steps": steps, "end": plan_end_name(fsm.plan.end)},
         "states": states,
         "transitions": transitions,
-    })
+    });
+    let definitions = printer.definitions();
+    if !definitions.is_empty() {
+        let shared: serde_json::Map<String, Value> =
+            definitions.into_iter().map(|(id, text)| (GuardPrinter::reference(id), json!(text))).collect();
+        value["guards"] = Value::Object(shared);
+    }
+    value
 }
 
 /// Text safe inside an XML comment (no `--`).
@@ -277,7 +306,12 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
         xml_escape(&fsm.task),
         state_ids[fsm.initial.index()]
     );
+    let table = fsm.outgoing_table();
+    let mut printer = GuardPrinter::new(&fsm.guards, model, GuardSyntax::Ecmascript);
+    let mut body = String::new();
+    let out_of_states = &mut body;
     for id in fsm.state_ids() {
+        let out = &mut *out_of_states;
         let state = fsm.state(id);
         let xml_id = &state_ids[id.index()];
         if state.kind == StateKind::Success {
@@ -299,10 +333,14 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
             );
         }
         // Guards first (document order is priority order), then the skill's events.
-        let outgoing: Vec<_> = fsm.outgoing(id).collect();
+        let outgoing: Vec<_> = table.of(fsm, id).collect();
         for transition in outgoing.iter().filter(|t| matches!(t.trigger, Trigger::Guard { .. })) {
             if let Trigger::Guard { guard, .. } = transition.trigger {
-                let cond = fsm.guards.display(guard, model, GuardSyntax::Ecmascript);
+                let mut cond = printer.text(guard);
+                if cond == GuardPrinter::reference(guard) {
+                    // A shared sub-formula: a function of the <script> above.
+                    cond.push_str("()");
+                }
                 let _ = writeln!(
                     out,
                     "    <transition cond=\"{}\" target=\"{}\"/>",
@@ -328,7 +366,57 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
         }
         out.push_str("  </state>\n");
     }
+    // Shared sub-formulas of large guards, as ECMAScript functions (defined before use).
+    let definitions = printer.definitions();
+    if !definitions.is_empty() {
+        out.push_str("  <script>\n");
+        for (id, text) in definitions {
+            let text = call_references(&text);
+            let _ = writeln!(
+                out,
+                "    function {}() {{ return {}; }}",
+                GuardPrinter::reference(id),
+                xml_escape(&text)
+            );
+        }
+        out.push_str("  </script>\n");
+    }
+    out.push_str(&body);
     out.push_str("</scxml>\n");
+    out
+}
+
+/// `g3 && !g2 && InHand('cube')` → `g3() && !g2() && InHand('cube')`: references to shared
+/// sub-formulas become calls of their functions (condition calls already have parentheses).
+fn call_references(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 8);
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'\'' {
+            // An entity name in quotes: copied as it is.
+            let end = text[i + 1..].find('\'').map_or(text.len(), |at| i + 2 + at);
+            out.push_str(&text[i..end]);
+            i = end;
+            continue;
+        }
+        let starts_word = i == 0 || !(bytes[i - 1].is_ascii_alphanumeric() || bytes[i - 1] == b'_');
+        if starts_word && bytes[i] == b'g' {
+            let digits = bytes[i + 1..].iter().take_while(|b| b.is_ascii_digit()).count();
+            let after = i + 1 + digits;
+            let ends_word = after >= bytes.len()
+                || !(bytes[after].is_ascii_alphanumeric() || bytes[after] == b'_' || bytes[after] == b'(');
+            if digits > 0 && ends_word {
+                out.push_str(&text[i..after]);
+                out.push_str("()");
+                i = after;
+                continue;
+            }
+        }
+        let c = text[i..].chars().next().unwrap_or(' ');
+        out.push(c);
+        i += c.len_utf8();
+    }
     out
 }
 

@@ -12,7 +12,7 @@ use crate::fsm::{
     Formula, Fsm, FsmFlavor, GuardId, GuardRole, Guards, NominalPlan, Outcome, State, StateId, StateKind,
     Transition, Trigger,
 };
-use crate::model::{GoalKind, GroundAction, Model};
+use crate::model::{GoalKind, GroundAction, GroundAtom, Model, PatternArg};
 
 use super::names::{NameKeys, NameUses, Word};
 use super::reach::ReachFormulas;
@@ -136,6 +136,45 @@ fn maybe_satisfiable(guards: &Guards, guard: GuardId) -> bool {
     })
 }
 
+/// Whether running `action` (its `del`, then its `post`, an `exclusive` post falsifying its
+/// siblings: SPEC §1) leaves `atom` false when it was true.
+fn falsifies(model: &Model, action: &GroundAction, atom: &GroundAtom) -> bool {
+    let Some(skill) = model.skills.get(action.skill.index()) else {
+        return false;
+    };
+    let posts: Vec<GroundAtom> =
+        skill.post.iter().filter_map(|pattern| model.maybe_instantiate(pattern, &action.args)).collect();
+    if posts.contains(atom) {
+        return false;
+    }
+    let deleted = skill.del.iter().any(|pattern| {
+        pattern.condition == atom.condition
+            && pattern.args.len() == atom.args.len()
+            && pattern.args.iter().zip(&atom.args).all(|(arg, entity)| match *arg {
+                PatternArg::Param(i) => action.args.get(i) == Some(entity),
+                PatternArg::Entity(e) => e == *entity,
+                PatternArg::Wildcard => true,
+            })
+    });
+    let exclusive = model.conditions.get(atom.condition.index()).is_some_and(|c| c.exclusive);
+    deleted || (exclusive && posts.iter().any(|post| post.condition == atom.condition))
+}
+
+/// Where the last nominal step's Success leads: straight to SUCCESS unless the step can undo
+/// an `always` goal (the nominal simulation keeps those true, so the plan cannot show it);
+/// then to SELECTOR, which re-checks every goal and preempts into the connected state that
+/// restores the `always` goal. (A plan cut short by chattering still ends at SUCCESS: README
+/// "Where BT and FSM differ by design".)
+fn last_step_ends_task(bt: &Bt, model: &Model, plan: &NominalPlan) -> bool {
+    let Some(&last) = plan.steps.last() else {
+        return true;
+    };
+    let Some(action) = action_of(bt, last) else {
+        return true;
+    };
+    !bt.goals.iter().any(|goal| goal.kind == GoalKind::Always && falsifies(model, action, &goal.atom))
+}
+
 /// Lower a BT to the fault-tolerant FSM of SPEC §3.2.
 pub fn lower_fsm(bt: &Bt, model: &Model) -> Fsm {
     let plan = nominal_plan(bt, model);
@@ -245,14 +284,17 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
     let states = table.states;
 
     // Where each runnable state's Success leads.
+    let last_to_success = last_step_ends_task(bt, model, &plan);
     let mut pending: Vec<PendingState> = Vec::new();
     for (i, &step) in steps.iter().enumerate() {
         let on_success = if i >= recovery_from {
             selector
         } else if i + 1 < recovery_from {
             steps[i + 1]
-        } else {
+        } else if last_to_success {
             success
+        } else {
+            selector
         };
         pending.push(PendingState { id: step, on_success });
     }
@@ -321,15 +363,25 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
         bt_node: Bt::ROOT,
         span: root_span,
     });
+    // Every action the BT can tick is a SELECTOR target: each step, then those of its
+    // alternatives the BT can reach on a tick (a later achiever whose pre-conditions hold when
+    // the primary's do not; with the same pre-conditions as the primary it is never reached).
     for &step in &steps {
-        let node = states[step.index()].bt_node;
-        transitions.push(Transition {
-            source: selector,
-            target: step,
-            trigger: Trigger::Guard { guard: reach_of_node[node.index()], role: GuardRole::Select },
-            bt_node: node,
-            span: states[step.index()].span,
-        });
+        let chain = alternative_chain.get(&step).map(Vec::as_slice).unwrap_or(&[]);
+        for (position, &target) in std::iter::once(&step).chain(chain).enumerate() {
+            let node = states[target.index()].bt_node;
+            let guard = reach_of_node[node.index()];
+            if position > 0 && !maybe_satisfiable(&guards, guard) {
+                continue;
+            }
+            transitions.push(Transition {
+                source: selector,
+                target,
+                trigger: Trigger::Guard { guard, role: GuardRole::Select },
+                bt_node: node,
+                span: states[target.index()].span,
+            });
+        }
     }
     // Group by source, keeping each source's check order (a stable sort). They are built in
     // source order already (states are numbered in the order their transitions are added).

@@ -366,3 +366,20 @@ pub fn many_goals_case(goals: usize, recharge: bool) -> Case {
     let bt = backchain(&d.model, "Many", &atoms);
     Case { name: "many", model: d.model, bt }
 }
+
+/// always_N.pol: `always P(x) for x: T` over `n` entities, then `goal G`.
+pub fn many_always(n: usize) -> Case {
+    let mut d = Domain::new();
+    d.ty("T", None);
+    let names: Vec<String> = (0..n).map(|i| format!("e{i}")).collect();
+    for name in &names {
+        d.entity(name, "T");
+    }
+    d.condition("P", &[("x", "T")], false).condition("G", &[], false);
+    d.skill("S", &[("x", "T")], &[], &[("P", &["x"])], &[], 1.0);
+    d.skill("F", &[], &[], &[("G", &[])], &[], 1.0);
+    let mut goals: Vec<_> = names.iter().map(|name| (GoalKind::Always, d.atom("P", &[name]))).collect();
+    goals.push((GoalKind::Achieve, d.atom("G", &[])));
+    let bt = backchain(&d.model, "Main", &goals);
+    Case { name: "many_always", model: d.model, bt }
+}
