@@ -1,5 +1,7 @@
 //! Helpers shared by the end-to-end tests (the tests themselves are under `tests/`).
 
+pub mod fuzzing;
+
 use policyc_sema::{analyze, Analysis, Options, Stdlib};
 use std::path::PathBuf;
 
