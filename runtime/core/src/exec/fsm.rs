@@ -15,7 +15,9 @@
 
 use std::borrow::Cow;
 
-use policyc_ir::fsm::{Fsm, GuardRole, GuardSyntax, Outcome as IrOutcome, StateKind, Trigger};
+use policyc_ir::fsm::{
+    Fsm, GuardId, GuardRole, GuardSyntax, Guards, Outcome as IrOutcome, StateKind, Trigger,
+};
 use policyc_ir::model::Model;
 
 use crate::engine::{CancelReason, Catalog, Engine};
@@ -38,6 +40,8 @@ struct FlatTransition {
     /// `None` for an outcome transition.
     guard: Option<u32>,
     outcome: Option<Status>,
+    /// The same outcome as the IR names it (for the label).
+    ir_outcome: Option<IrOutcome>,
     role: Option<GuardRole>,
 }
 
@@ -59,8 +63,11 @@ pub(crate) struct FsmExecutor {
     states: Vec<FlatState>,
     names: Vec<String>,
     transitions: Vec<FlatTransition>,
-    /// Guard text per transition, for the trace (`not BatteryOk`).
-    labels: Vec<String>,
+    /// The IR's guards and the model, to write a transition's label (`not BatteryOk`) only
+    /// when a trace or a cancellation asks for it: rendering every label up front was cubic in
+    /// the `always` goals (a 1,000-goal FSM has half a million guarded transitions).
+    ir_guards: Guards,
+    model: Model,
     guards: CompiledGuards,
     current: u32,
     /// `ran_at[s] == tick + 1` when state `s` ran its skill during this tick.
@@ -78,7 +85,6 @@ impl FsmExecutor {
             }
         }
         let mut transitions = Vec::with_capacity(fsm.transitions.len());
-        let mut labels = Vec::with_capacity(fsm.transitions.len());
         let mut states = Vec::with_capacity(fsm.states.len());
         for (state, bucket) in fsm.states.iter().zip(&buckets) {
             let kind = match &state.kind {
@@ -99,19 +105,17 @@ impl FsmExecutor {
                 if transition.target.index() >= fsm.states.len() {
                     continue;
                 }
-                let (guard, outcome, role, label) = match transition.trigger {
-                    Trigger::Outcome(outcome) => {
-                        (None, Some(status_of(outcome)), None, outcome.name().to_string())
-                    }
-                    Trigger::Guard { guard, role } => (
-                        Some(guard.0),
-                        None,
-                        Some(role),
-                        fsm.guards.display(guard, model, GuardSyntax::Words),
-                    ),
+                let (guard, outcome, role) = match transition.trigger {
+                    Trigger::Outcome(outcome) => (None, Some(outcome), None),
+                    Trigger::Guard { guard, role } => (Some(guard.0), None, Some(role)),
                 };
-                transitions.push(FlatTransition { target: transition.target.0, guard, outcome, role });
-                labels.push(label);
+                transitions.push(FlatTransition {
+                    target: transition.target.0,
+                    guard,
+                    outcome: outcome.map(status_of),
+                    ir_outcome: outcome,
+                    role,
+                });
             }
             states.push(FlatState { kind, transitions: (start, transitions.len() as u32) });
         }
@@ -120,7 +124,8 @@ impl FsmExecutor {
             states,
             names: fsm.states.iter().map(|s| s.name.clone()).collect(),
             transitions,
-            labels,
+            ir_guards: fsm.guards.clone(),
+            model: model.clone(),
             guards,
             current: fsm.initial.0.min(state_count.saturating_sub(1) as u32),
             ran_at: vec![0; state_count],
@@ -134,6 +139,16 @@ impl FsmExecutor {
 
     pub(crate) fn current_name(&self) -> &str {
         self.names.get(self.current as usize).map_or("", String::as_str)
+    }
+
+    /// The label of transition `index`: its outcome (`success`) or its guard's text.
+    fn label(&self, index: usize) -> String {
+        let transition = self.transitions[index];
+        match (transition.guard, transition.ir_outcome) {
+            (Some(guard), _) => self.ir_guards.display(GuardId(guard), &self.model, GuardSyntax::Words),
+            (None, Some(outcome)) => outcome.name().to_string(),
+            (None, None) => String::new(),
+        }
     }
 
     fn transitions_of(&self, state: u32) -> std::ops::Range<usize> {
@@ -175,7 +190,7 @@ impl FsmExecutor {
                 tick: engine_tick,
                 from: Cow::Borrowed(&self.names[from as usize]),
                 to: Cow::Borrowed(&self.names[transition.target as usize]),
-                label: Cow::Borrowed(&self.labels[index]),
+                label: Cow::Owned(self.label(index)),
             });
         }
     }
@@ -219,7 +234,8 @@ impl FsmExecutor {
         for _ in 0..bound {
             let state = self.current;
             if let Some(index) = self.first_firing(state, true, engine, world) {
-                engine.cancel_running(world, trace, CancelReason::Guard(&self.labels[index]));
+                let label = if trace.enabled() { self.label(index) } else { String::new() };
+                engine.cancel_running(world, trace, CancelReason::Guard(&label));
                 self.record_transition(engine.tick, state, index, trace);
                 self.current = self.transitions[index].target;
                 continue;
