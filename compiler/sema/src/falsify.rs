@@ -1,8 +1,9 @@
 //! The "falsifies" relation: which ground atoms a skill instance makes false (`del`, `_`,
 //! `exclusive`), and which it makes true (`post`).
 //!
-//! Every check that reasons about effects (the chattering-order check, the property tests,
-//! later the symbolic world) uses these functions, so "undoes" means one thing everywhere.
+//! Every check that reasons about effects (the chattering-order check, the property tests)
+//! uses these functions, and they delegate the rule to `policyc_ir::effects`, which the
+//! runtime's chattering detector uses too, so "undoes" means one thing everywhere.
 //! They are on the hot path of planning large trees, so none of them allocates except
 //! [`post_atoms`].
 //!
@@ -12,6 +13,7 @@
 //! - it makes `C(x)` true for an `exclusive` condition `C` and the atom is `C(y)` with y ≠ x
 //!   (the robot is at one place at a time).
 
+use policyc_ir::effects;
 use policyc_ir::model::{
     AtomPattern, ConditionId, EntityId, GroundAction, GroundAtom, Model, PatternArg, SkillId,
 };
@@ -58,14 +60,7 @@ pub fn pattern_matches(pattern: &AtomPattern, action_args: &[EntityId], atom: &G
 }
 
 fn matches(pattern: &AtomPattern, action_args: &[EntityId], atom: AtomRef<'_>) -> bool {
-    if pattern.condition != atom.condition || pattern.args.len() != atom.args.len() {
-        return false;
-    }
-    pattern.args.iter().zip(atom.args).all(|(arg, &entity)| match *arg {
-        PatternArg::Param(i) => action_args.get(i) == Some(&entity),
-        PatternArg::Entity(e) => e == entity,
-        PatternArg::Wildcard => true,
-    })
+    effects::pattern_matches(pattern, action_args, atom.condition, atom.args)
 }
 
 /// Does the action make `atom` true (one of its `post` atoms is exactly `atom`)?
@@ -74,7 +69,7 @@ pub fn makes_true(model: &Model, action: &GroundAction, atom: &GroundAtom) -> bo
 }
 
 fn makes_true_ref(model: &Model, action: ActionRef<'_>, atom: AtomRef<'_>) -> bool {
-    model.skill(action.skill).post.iter().any(|post| matches(post, action.args, atom))
+    effects::makes_true(&model.skill(action.skill).post, action.args, atom.condition, atom.args)
 }
 
 /// Does the action make `atom` false? See the module documentation for the rule.
@@ -84,15 +79,7 @@ pub fn falsifies(model: &Model, action: &GroundAction, atom: &GroundAtom) -> boo
 
 /// [`falsifies`] on borrowed parts.
 pub(crate) fn falsifies_ref(model: &Model, action: ActionRef<'_>, atom: AtomRef<'_>) -> bool {
-    let skill = model.skill(action.skill);
-    let deleted = skill.del.iter().any(|del| matches(del, action.args, atom));
-    let displaced = !deleted
-        && model.condition(atom.condition).exclusive
-        && skill
-            .post
-            .iter()
-            .any(|post| post.condition == atom.condition && !matches(post, action.args, atom));
-    (deleted || displaced) && !makes_true_ref(model, action, atom)
+    effects::skill_falsifies(model, action.skill, action.args, atom.condition, atom.args)
 }
 
 /// The ground atoms the action makes true, in the order of its `post` clause.

@@ -13,7 +13,7 @@ use std::fmt;
 
 use policyc_ir::model::{EntityId, GroundAction, GroundAtom, Model};
 
-use crate::chatter::{ChatterDetector, ChatterLimit};
+use crate::chatter::{Chatter, ChatterDetector, ChatterLimit};
 use crate::skill::{ConditionFn, Skill, Status, World};
 use crate::trace::{Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
 
@@ -219,7 +219,7 @@ impl<W: World + ?Sized> Engine<W> {
             preemptions: 0,
             recoveries: 0,
             failure_unanswered: false,
-            detector: ChatterDetector::new(config.chatter, action_count),
+            detector: ChatterDetector::new(config.chatter, model, &catalog.action_order, &catalog.atom_order),
             stop: None,
         })
     }
@@ -317,7 +317,7 @@ impl<W: World + ?Sized> Engine<W> {
             Status::Success => {
                 self.running = None;
                 self.counts[action as usize].successes += 1;
-                self.detector.on_success(action);
+                self.detector_hook(world, |detector, holds| detector.on_end(action, true, holds));
                 if trace.enabled() {
                     trace.record(&TraceEvent::SkillSuccess {
                         tick: self.tick,
@@ -330,7 +330,7 @@ impl<W: World + ?Sized> Engine<W> {
                 self.running = None;
                 self.counts[action as usize].failures += 1;
                 self.failure_unanswered = true;
-                self.detector.on_failure(action);
+                self.detector_hook(world, |detector, holds| detector.on_end(action, false, holds));
                 if trace.enabled() {
                     let bound = &self.actions[action as usize];
                     let reason = bound.skill.failure_reason().unwrap_or("the skill reported failure");
@@ -353,9 +353,12 @@ impl<W: World + ?Sized> Engine<W> {
             self.recoveries += 1;
         }
         self.counts[action].starts += 1;
-        if let Some(pair) = self.detector.on_start(wanted.action, self.tick) {
+        let tick = self.tick;
+        let fired =
+            self.detector_hook(world, |detector, holds| detector.on_start(wanted.action, tick, holds));
+        if let Some(chatter) = fired {
             if self.stop.is_none() {
-                self.stop = Some((Outcome::Chattering, self.chatter_message(pair)));
+                self.stop = Some((Outcome::Chattering, self.chatter_message(chatter)));
             }
         }
         if trace.enabled() {
@@ -370,14 +373,34 @@ impl<W: World + ?Sized> Engine<W> {
         self.running = Some(wanted);
     }
 
-    fn chatter_message(&self, (first, second): (u32, u32)) -> String {
+    /// Run a chattering-detector hook with a view of the policy's conditions in `world` (the
+    /// detector and the condition tables are borrowed apart).
+    fn detector_hook<R>(
+        &mut self,
+        world: &W,
+        hook: impl FnOnce(&mut ChatterDetector, &dyn Fn(u32) -> bool) -> R,
+    ) -> R {
+        let Engine { detector, atoms, atom_args, condition_functions, .. } = self;
+        let holds = |atom: u32| {
+            let bound = &atoms[atom as usize];
+            let args = &atom_args[bound.args_start as usize..bound.args_end as usize];
+            (condition_functions[bound.function as usize])(world, args)
+        };
+        hook(detector, &holds)
+    }
+
+    fn chatter_message(&self, chatter: Chatter) -> String {
         let limit = self.detector.limit().unwrap_or_default();
+        let (first, second) = chatter.pair;
         format!(
-            "{} and {} keep preempting each other ({} times within {} ticks)",
+            "{} and {} keep preempting each other ({} times within {} ticks): {} undid {}, which {} had achieved",
             self.action_label(first),
             self.action_label(second),
             limit.max_preemptions + 1,
-            limit.window_ticks
+            limit.window_ticks,
+            self.action_label(chatter.undoer),
+            self.atom_labels[chatter.atom as usize],
+            self.action_label(chatter.achiever),
         )
     }
 
@@ -393,11 +416,7 @@ impl<W: World + ?Sized> Engine<W> {
         self.actions[action].skill.cancel(world);
         self.counts[action].cancels += 1;
         self.preemptions += 1;
-        let by = match reason {
-            CancelReason::PreemptedBy(other) => Some(other),
-            _ => None,
-        };
-        self.detector.on_cancel(running.action, by);
+        self.detector_hook(world, |detector, holds| detector.on_end(running.action, false, holds));
         if trace.enabled() {
             let text: Cow<'_, str> = match reason {
                 CancelReason::PreemptedBy(other) => {

@@ -100,6 +100,7 @@ fn the_chattering_message_is_one_readable_sentence() {
     let run = case.run("bt", "", 0, &RunConfig::default());
     assert_eq!(
         run.summary.reason,
-        "MoveTo(delivery) and MoveTo(cube) keep preempting each other (4 times within 1000 ticks)"
+        "MoveTo(delivery) and MoveTo(cube) keep preempting each other (4 times within 1000 ticks): \
+         MoveTo(delivery) undid RobotAt(cube), which MoveTo(cube) had achieved"
     );
 }

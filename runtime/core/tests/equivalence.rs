@@ -59,28 +59,37 @@ fn the_safe_move_example_shows_the_designed_difference() {
 #[test]
 fn a_primary_that_keeps_failing_makes_the_bt_oscillate_while_the_fsm_uses_the_alternative() {
     let case = &example("safe_move.pol")[0];
-    let scenario = "[[event]]\nfail = \"MoveTo(cube)\"\ncount = 1000\nreason = \"path blocked\"\n";
+    let scenario = "[[event]]\nfail = \"MoveTo(cube)\"\ncount = 50\nreason = \"path blocked\"\n";
     let config = policyc_runtime::RunConfig::default();
-    // The memoryless Fallback restarts MoveTo(cube) every tick after it failed, cancelling
-    // SafeMoveTo(cube) before it can finish: the detector ends the loop and names both.
+    // The memoryless Fallback restarts MoveTo(cube) on the tick after it failed, cancelling
+    // SafeMoveTo(cube) before it can finish. Neither undoes the other's work (their declared
+    // effects are the same `RobotAt(cube)`): the world makes MoveTo fail, so this is a retry
+    // loop, not chattering, and it lasts until the path is clear (the tick limit bounds it).
+    let fsm = case.run("fsm", scenario, 0, &config);
     for target in ["bt", "hfsm"] {
         let run = case.run(target, scenario, 0, &config);
+        assert!(run.summary.is_success(), "{target}: {}", run.summary.reason);
+        assert_eq!(run.summary.skills["SafeMoveTo(cube)"].successes, 0, "{target}");
+        assert_eq!(run.summary.skills["SafeMoveTo(cube)"].cancels, 50, "{target}");
+        assert_eq!(run.summary.skills["MoveTo(cube)"].failures, 50, "{target}");
+        assert!(
+            run.summary.ticks > 5 * fsm.summary.ticks,
+            "{target}: {} vs {}",
+            run.summary.ticks,
+            fsm.summary.ticks
+        );
+        // With a path that stays blocked, the run ends at the tick limit, not as chattering.
+        let blocked = scenario.replace("count = 50", "count = 100000");
+        let limited = policyc_runtime::RunConfig { max_ticks: 2_000, ..config.clone() };
+        let run = case.run(target, &blocked, 0, &limited);
         assert_eq!(
             run.summary.outcome,
-            policyc_runtime::Outcome::Chattering,
+            policyc_runtime::Outcome::TickLimit,
             "{target}: {}",
             run.summary.reason
         );
-        assert!(
-            run.summary.reason.contains("SafeMoveTo(cube) and MoveTo(cube)")
-                || run.summary.reason.contains("MoveTo(cube) and SafeMoveTo(cube)"),
-            "{}",
-            run.summary.reason
-        );
-        assert_eq!(run.summary.skills["SafeMoveTo(cube)"].successes, 0);
     }
     // The FSM stays in the alternative state until it succeeds, and completes the task.
-    let fsm = case.run("fsm", scenario, 0, &config);
     assert!(fsm.summary.is_success(), "{}", fsm.summary.reason);
     assert_eq!(fsm.summary.skills["SafeMoveTo(cube)"].successes, 1);
     assert_eq!(fsm.summary.skills["MoveTo(cube)"].failures, 1);
