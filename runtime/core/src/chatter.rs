@@ -21,7 +21,13 @@
 //!   compiler's chattering-order check) is watched; if p no longer holds when B ends (succeeds,
 //!   fails or is cancelled), B undid A's work, and the link is marked broken by B.
 //! - **Undone by the world.** A linked atom that is false when the next action starts was made
-//!   false by something else (a disturbance): its link is dropped, nobody is blamed.
+//!   false by something else (a disturbance): its link is dropped, nobody is blamed, and the
+//!   atom is *lost*. What held before the first action started is linked to the world, so
+//!   losing it (the battery drops) counts the same way. While an atom is lost — until it holds
+//!   again or an action that posts it ends — the policy is recovering: the links its actions
+//!   break are dropped without blame (after the cube slipped at the delivery station, driving
+//!   back to the cube undoes `RobotAt(delivery)`; that is the recovery, not the policy undoing
+//!   itself).
 //! - **Preemption.** When A starts again while one of its `post` atoms is false and its link was
 //!   broken by B, that restart is one preemption of the unordered pair {A, B}.
 //!
@@ -110,6 +116,8 @@ struct Preemption {
 /// Ring capacity: enough to see `max_preemptions + 1` events of one pair among a few others.
 const MIN_LOG: usize = 64;
 const NONE: u32 = u32::MAX;
+/// The achiever of what held before any action ran.
+const WORLD: u32 = u32::MAX - 1;
 
 /// Ranges into one flat array, one per action (`start[a]..start[a + 1]`).
 #[derive(Debug, Default)]
@@ -226,6 +234,12 @@ pub(crate) struct ChatterDetector {
     broken_achiever: Vec<u32>,
     /// The running action's watch list: linked atoms it may undo, with the link's serial.
     watch: Vec<(u32, u64)>,
+    /// Atoms the world made false (a linked atom found false) and nobody has redone yet: while
+    /// there is one, the policy is recovering, and what it undoes is not blamed.
+    lost: Vec<u32>,
+    is_lost: Vec<bool>,
+    /// Whether the atoms that held at the first start have been linked to the world.
+    started: bool,
     scratch: Vec<EntityId>,
     log: Vec<Preemption>,
     log_next: usize,
@@ -260,6 +274,9 @@ impl ChatterDetector {
             broken_by: vec![NONE; atom_count],
             broken_achiever: vec![NONE; atom_count],
             watch: Vec::with_capacity(atom_count),
+            lost: Vec::with_capacity(atom_count),
+            is_lost: vec![false; atom_count],
+            started: false,
             scratch: Vec::with_capacity(widest),
             log: vec![Preemption::default(); capacity],
             log_next: 0,
@@ -279,6 +296,9 @@ impl ChatterDetector {
             broken_by: Vec::new(),
             broken_achiever: Vec::new(),
             watch: Vec::new(),
+            lost: Vec::new(),
+            is_lost: Vec::new(),
+            started: false,
             scratch: Vec::new(),
             log: Vec::new(),
             log_next: 0,
@@ -296,10 +316,19 @@ impl ChatterDetector {
         self.achiever[index] = achiever;
         self.link_serial[index] = self.serial;
         self.broken_by[index] = NONE;
+        if self.is_lost[index] {
+            self.found(atom);
+        }
         if self.linked_at[index] == NONE {
             self.linked_at[index] = self.linked.len() as u32;
             self.linked.push(atom);
         }
+    }
+
+    /// `atom`, lost to the world, holds again or has been redone.
+    fn found(&mut self, atom: u32) {
+        self.is_lost[atom as usize] = false;
+        self.lost.retain(|&lost| lost != atom);
     }
 
     fn unlink(&mut self, atom: u32) {
@@ -325,6 +354,25 @@ impl ChatterDetector {
         holds: &dyn Fn(u32) -> bool,
     ) -> Option<Chatter> {
         let limit = self.limit?;
+        if !self.started {
+            // What holds before anything ran is the world's work, linked to it: losing it (the
+            // battery drops) starts a recovery like losing an action's work does.
+            self.started = true;
+            for atom in 0..self.achiever.len() as u32 {
+                if holds(atom) {
+                    self.link(atom, WORLD);
+                }
+            }
+        }
+        let mut position = 0;
+        while position < self.lost.len() {
+            let atom = self.lost[position];
+            if holds(atom) {
+                self.found(atom);
+            } else {
+                position += 1;
+            }
+        }
         // Is this a restart to redo work that another action's declared effects undid?
         let mut preemption = None;
         for index in 0..self.tables.posts.of(action).len() {
@@ -351,6 +399,10 @@ impl ChatterDetector {
             let atom = self.linked[position];
             if !holds(atom) {
                 self.unlink(atom);
+                if !self.is_lost[atom as usize] {
+                    self.is_lost[atom as usize] = true;
+                    self.lost.push(atom);
+                }
                 continue;
             }
             position += 1;
@@ -382,8 +434,11 @@ impl ChatterDetector {
             let still_linked =
                 self.achiever[atom as usize] != NONE && self.link_serial[atom as usize] == serial;
             if still_linked && !holds(atom) {
-                self.broken_by[atom as usize] = action;
-                self.broken_achiever[atom as usize] = self.achiever[atom as usize];
+                // During a recovery from what the world undid, undoing is part of redoing it.
+                if self.lost.is_empty() {
+                    self.broken_by[atom as usize] = action;
+                    self.broken_achiever[atom as usize] = self.achiever[atom as usize];
+                }
                 self.unlink(atom);
             }
         }
@@ -602,6 +657,28 @@ mod tests {
         }
         assert_eq!(h.run(MOVE_DELIVERY), None);
         assert_eq!(h.run(PLACE), None);
+    }
+
+    #[test]
+    fn undoing_work_to_redo_what_the_world_took_is_a_recovery() {
+        let mut h = Harness::new(ChatterLimit { max_preemptions: 0, window_ticks: 1_000 });
+        // The FSM's recovery: the cube slipped during the transport, the move finished, Place
+        // fails, and driving back to the cube undoes RobotAt(delivery), which Place never used.
+        for _ in 0..5 {
+            assert_eq!(h.run(MOVE_CUBE), None);
+            assert_eq!(h.run(PICK), None);
+            assert_eq!(h.start(MOVE_DELIVERY), None);
+            h.disturb(IN_HAND);
+            h.end(MOVE_DELIVERY, true);
+            assert_eq!(h.start(PLACE), None);
+            h.end(PLACE, false);
+        }
+        // Once the cube is in hand again the recovery is over: the same undoing is chattering.
+        assert_eq!(h.run(MOVE_CUBE), None);
+        assert_eq!(h.run(PICK), None);
+        assert_eq!(h.run(MOVE_DELIVERY), None);
+        assert_eq!(h.run(MOVE_CUBE), None);
+        assert!(h.run(MOVE_DELIVERY).is_some());
     }
 
     #[test]

@@ -104,3 +104,71 @@ fn the_chattering_message_is_one_readable_sentence() {
          MoveTo(delivery) undid RobotAt(cube), which MoveTo(cube) had achieved"
     );
 }
+
+/// The issue's false alarm, in the symbolic world: the cube slips from the gripper during every
+/// transport (and the robot has left it), six times in a row. Each time the BT and the HFSM
+/// cancel `MoveTo(delivery)` and fetch the cube again — a recovery, not chattering: nothing the
+/// policy did undid its own work. The old detector blamed each restart on the last skill that
+/// had succeeded and stopped the run as "MoveTo(cube) and Pick(cube) keep preempting each other".
+#[test]
+fn a_disturbance_that_keeps_undoing_the_work_is_recovered_from_not_called_chattering() {
+    let case = &example("recharge.pol")[0];
+    let config = RunConfig::default();
+    // Place each slip two ticks into a transport of the BT, one round at a time.
+    let mut events = String::new();
+    let mut slips = Vec::new();
+    for _ in 0..6 {
+        let run = case.run("bt", &events, 0, &config);
+        let transport = run
+            .trace
+            .skill_events()
+            .into_iter()
+            .find(|(tick, kind, action)| {
+                *kind == "start" && action == "MoveTo(delivery)" && slips.iter().all(|&slip| *tick >= slip)
+            })
+            .map(|(tick, _, _)| tick)
+            .expect("the BT carries the cube to the delivery station");
+        let slip = transport + 2;
+        slips.push(slip);
+        events += &format!("[[event]]\ntick = {slip}\nclear = \"InHand(cube)\"\n");
+        events += &format!("[[event]]\ntick = {slip}\nclear = \"RobotAt(cube)\"\n");
+    }
+    for target in ["bt", "hfsm", "fsm"] {
+        let run = case.run(target, &events, 0, &config);
+        assert_ne!(run.summary.outcome, Outcome::Chattering, "{target}: {}", run.summary.reason);
+        assert!(run.summary.is_success(), "{target}: {}", run.summary.reason);
+        if target != "fsm" {
+            // Every slip interrupted a transport, and the robot fetched the cube again each time.
+            assert_eq!(run.summary.skills["MoveTo(delivery)"].cancels, 6, "{target}");
+            assert_eq!(run.summary.skills["Pick(cube)"].successes, 7, "{target}");
+        }
+    }
+    // The same slips with a detector that fires on the first preemption: still none counted.
+    let strict =
+        RunConfig { chatter: Some(ChatterLimit { max_preemptions: 0, window_ticks: 10_000 }), ..config };
+    for target in ["bt", "hfsm", "fsm"] {
+        let run = case.run(target, &events, 0, &strict);
+        assert!(run.summary.is_success(), "{target}: {}", run.summary.reason);
+    }
+}
+
+/// A battery drop makes `Recharge` preempt the fetch, and `Recharge` declares `del RobotAt(_)`:
+/// it undoes `RobotAt(cube)`, which `Pick` had not used yet. But the battery was lost to the
+/// world, and undoing the fetch to recharge is the recovery: even a detector that fires on the
+/// first preemption lets every target finish.
+#[test]
+fn what_a_recovery_undoes_is_not_blamed_on_it() {
+    let case = &example("recharge.pol")[0];
+    // MoveTo(cube) takes ticks 0-4; Pick starts at tick 4; the battery drops at tick 5.
+    let events = "[[event]]\ntick = 5\ndrop_battery = true\n";
+    let strict = RunConfig {
+        chatter: Some(ChatterLimit { max_preemptions: 0, window_ticks: 1_000 }),
+        ..RunConfig::default()
+    };
+    for target in ["bt", "hfsm", "fsm"] {
+        let run = case.run(target, events, 0, &strict);
+        assert!(run.summary.is_success(), "{target}: {}", run.summary.reason);
+        assert_eq!(run.summary.skills["Recharge"].successes, 1, "{target}");
+        assert_eq!(run.summary.skills["MoveTo(cube)"].starts, 2, "{target}: the recharge undid the move");
+    }
+}

@@ -1,5 +1,6 @@
 //! `policyc batch FILE --targets bt,fsm,hfsm --scenarios nominal,… --episodes N [--jobs N]
-//! [--seed S] [--shard I/N] [--out results.jsonl]`: many simulated episodes in parallel.
+//! [--seed S] [--shard I/N] [--out results.jsonl] [--chatter N/WINDOW|off]`: many simulated
+//! episodes in parallel.
 //!
 //! Episode `k` (counted over targets × scenarios × episodes, in that order) always runs with
 //! seed `S + k`, and shard `I/N` runs the episodes with `k % N == I`; so shards run on several
@@ -7,7 +8,7 @@
 
 use super::{analyze_for_task, expect_bt};
 use crate::commands::compile::Target;
-use crate::commands::run::{load_lab, load_scenario};
+use crate::commands::run::{load_lab, load_scenario, ChatterArg};
 use crate::io::{write_atomically, write_output, CliError};
 use crate::render::MessageFormat;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
@@ -51,6 +52,8 @@ pub struct BatchArgs {
     max_time: f64,
     #[arg(long)]
     task: Option<String>,
+    #[command(flatten)]
+    chatter: ChatterArg,
 }
 
 fn parse_shard(text: &str) -> Result<(u64, u64), String> {
@@ -147,7 +150,7 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
     }
 
     let max_ticks = (args.max_time / policyc_sim::TICK).ceil().max(1.0) as u64;
-    let config = RunConfig { max_ticks, ..RunConfig::default() };
+    let config = RunConfig { max_ticks, chatter: args.chatter.limit.0 };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()

@@ -1,6 +1,7 @@
 //! `policyc run FILE --target T [--world lab|symbolic|W.toml] [--scenario S] [--seed N]
-//! [--trace OUT.jsonl] [--plot OUT.svg] [--max-time SECONDS] [--max-ticks N]`: run the policy
-//! on the simulated lab (the default) or the symbolic world and print a summary.
+//! [--trace OUT.jsonl] [--plot OUT.svg] [--max-time SECONDS] [--max-ticks N]
+//! [--chatter N/WINDOW|off]`: run the policy on the simulated lab (the default) or the symbolic
+//! world and print a summary.
 //!
 //! Exit codes: 0 when the run succeeded and the goal holds at the end; 3 when it ran but ended
 //! otherwise (failure, tick limit, chattering); 1 for errors in the policy (including names the
@@ -11,7 +12,7 @@ use crate::io::{read_source, write_atomically, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-use policyc_runtime::{JsonlTrace, NoTrace, Policy, RunConfig, RunSummary};
+use policyc_runtime::{ChatterLimit, JsonlTrace, NoTrace, Policy, RunConfig, RunSummary};
 use policyc_sim::episode::{run_episode_observed, EpisodeError};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -53,6 +54,25 @@ pub struct RunArgs {
     /// Turn these errors into warnings (e.g. run a chattering policy to watch it chatter).
     #[arg(long, value_enum)]
     pub allow: Vec<Allow>,
+    #[command(flatten)]
+    pub chatter: ChatterArg,
+}
+
+/// `--chatter`, shared by `run` and `batch`.
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct ChatterArg {
+    /// The runtime chattering detector: stop the run when one pair of actions undoes each
+    /// other's work more than N times within WINDOW ticks (`3/1000`), or `off`.
+    #[arg(long = "chatter", value_name = "N/WINDOW|off", default_value = "3/1000", value_parser = parse_chatter)]
+    pub limit: ChatterSetting,
+}
+
+/// The parsed `--chatter` value: `None` is `off`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ChatterSetting(pub Option<ChatterLimit>);
+
+fn parse_chatter(text: &str) -> Result<ChatterSetting, String> {
+    policyc_runtime::chatter::parse_chatter_limit(text).map(ChatterSetting)
 }
 
 /// Default simulated-time budget of one run.
@@ -107,7 +127,7 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
                 .map_err(|err| CliError(format!("{}: {err}", path.display())))?
         };
         let mut world = policyc_runtime::SymbolicWorld::new(model, &scenario, args.seed);
-        let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS));
+        let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS), args.chatter);
         let mut jsonl = Vec::new();
         let result = match args.trace {
             Some(_) => {
@@ -134,7 +154,7 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
     let max_ticks = args.max_ticks.unwrap_or_else(|| {
         (args.max_time.unwrap_or(DEFAULT_MAX_TIME) / policyc_sim::TICK).ceil().max(1.0) as u64
     });
-    let config = run_config(max_ticks);
+    let config = run_config(max_ticks, args.chatter);
     let progress = progress_bar();
     let mut live_line = |world: &policyc_sim::SimWorld, tick: u64| {
         if let Some(bar) = progress.as_ref().filter(|_| tick.is_multiple_of(10)) {
@@ -198,8 +218,8 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
     Ok(exit_for(summary))
 }
 
-fn run_config(max_ticks: u64) -> RunConfig {
-    RunConfig { max_ticks, ..RunConfig::default() }
+fn run_config(max_ticks: u64, chatter: ChatterArg) -> RunConfig {
+    RunConfig { max_ticks, chatter: chatter.limit.0 }
 }
 
 fn exit_for(summary: &RunSummary) -> ExitCode {
