@@ -274,20 +274,90 @@ fn run_symbolic_reaches_the_goal_and_writes_a_trace() {
 
 #[test]
 fn run_chattering_policy_is_stopped_by_the_detector() {
-    let out = policyc(&[
-        "run",
-        "examples/chattering.pol",
-        "--target",
-        "bt",
-        "--world",
-        "symbolic",
-        "--allow",
-        "chattering",
-    ]);
-    assert_eq!(out.status.code(), Some(3), "{}{}", stdout(&out), stderr(&out));
-    let text = stdout(&out);
-    assert!(text.contains("chattering"), "{text}");
-    assert!(text.contains("MoveTo(delivery)") && text.contains("MoveTo(cube)"), "{text}");
+    for world in ["symbolic", "lab"] {
+        for target in ["bt", "hfsm"] {
+            let out = policyc(&[
+                "run",
+                "examples/chattering.pol",
+                "--target",
+                target,
+                "--world",
+                world,
+                "--allow",
+                "chattering",
+            ]);
+            assert_eq!(out.status.code(), Some(3), "{world} {target}: {}{}", stdout(&out), stderr(&out));
+            let text = stdout(&out);
+            let first = text.lines().next().unwrap_or_default();
+            assert!(first.starts_with("outcome: chattering — "), "{world} {target}: {text}");
+            assert!(
+                first.contains("MoveTo(delivery) and MoveTo(cube) keep preempting each other")
+                    || first.contains("MoveTo(cube) and MoveTo(delivery) keep preempting each other"),
+                "{world} {target}: {text}"
+            );
+        }
+    }
+}
+
+#[test]
+fn run_chatter_option_sets_the_limit_or_turns_the_detector_off() {
+    let run = |chatter: &str| {
+        policyc(&[
+            "run",
+            "examples/chattering.pol",
+            "--target",
+            "bt",
+            "--world",
+            "symbolic",
+            "--allow",
+            "chattering",
+            "--max-ticks",
+            "400",
+            "--chatter",
+            chatter,
+        ])
+    };
+    let lenient = run("6/1000");
+    assert_eq!(lenient.status.code(), Some(3));
+    assert!(stdout(&lenient).contains("(7 times within 1000 ticks)"), "{}", stdout(&lenient));
+    let off = run("off");
+    assert_eq!(off.status.code(), Some(3));
+    let text = stdout(&off);
+    assert!(text.starts_with("outcome: tick-limit") || text.starts_with("outcome: tick_limit"), "{text}");
+    assert!(!text.contains("preempting each other"), "{text}");
+    for bad in ["3", "3/0", "x/10", "-1/5"] {
+        let out = run(bad);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {}", stderr(&out));
+        assert!(stderr(&out).contains("write N/WINDOW"), "{bad}: {}", stderr(&out));
+        assert_eq!(stdout(&out), "", "{bad}");
+    }
+    let batch = policyc(&["batch", "examples/recharge.pol", "--episodes", "1", "--chatter", "1/"]);
+    assert_eq!(batch.status.code(), Some(2), "{}", stderr(&batch));
+    assert!(stderr(&batch).contains("write N/WINDOW"), "{}", stderr(&batch));
+}
+
+/// The false alarm, kept as a regression test: with `random-faults` and seed 7 the cube
+/// slipped from the gripper twice and the BT, recovering correctly, was stopped as chattering.
+/// Whatever the lab's random faults do to this seed, no BT or HFSM run of it is chattering; a
+/// scenario that drops the cube on each of the first three transports shows the same recovery
+/// without depending on the seed.
+#[test]
+fn run_recovering_from_slips_in_the_lab_is_not_chattering() {
+    let dir = temp_dir("slips");
+    let scenario = dir.join("three-slips.toml");
+    let mut text = String::from("name = \"three slips\"\n");
+    for nth in 1..=3 {
+        text += &format!("[[disturbance]]\nkind = \"drop-cube\"\nnth = {nth}\nafter_carrying = 1.0\n");
+    }
+    std::fs::write(&scenario, text).expect("scenario file");
+    let scenario = scenario.to_string_lossy().into_owned();
+    for target in ["bt", "hfsm", "fsm"] {
+        let seven = policyc(&["run", "examples/recharge.pol", "--target", target, "--scenario", "random-faults", "--seed", "7"]);
+        assert!(!stdout(&seven).contains("chattering"), "{target} seed 7: {}", stdout(&seven));
+        let slips = policyc(&["run", "examples/recharge.pol", "--target", target, "--scenario", &scenario]);
+        assert_eq!(slips.status.code(), Some(0), "{target}: {}{}", stdout(&slips), stderr(&slips));
+        assert!(stdout(&slips).contains("MoveTo(delivery): "), "{}", stdout(&slips));
+    }
 }
 
 #[test]

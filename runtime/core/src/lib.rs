@@ -25,8 +25,8 @@
 //! - FSM and seq-FSM: [`Outcome::Success`] when the SUCCESS state is reached (the FSM ends and
 //!   reacts to nothing after); the seq-FSM ends with [`Outcome::Failure`] at the first failure;
 //! - any target: [`Outcome::TickLimit`] after [`RunConfig::max_ticks`], and
-//!   [`Outcome::Chattering`] when two actions keep preempting each other
-//!   ([`ChatterLimit`]); the reason names both actions.
+//!   [`Outcome::Chattering`] when two actions keep undoing each other's work through their
+//!   declared effects ([`ChatterLimit`], the rule in [`chatter`]); the reason names both.
 //!
 //! `summary.goal_holds` says whether every goal of the task holds in the world at the end, and
 //! [`RunSummary::is_success`] combines both (what `policyc run` exits 0 for).
@@ -50,8 +50,9 @@
 //!   Fallback starts the alternative, then on the next tick retries the primary first and
 //!   cancels the alternative; the FSM stays in the alternative state until it ends. With one
 //!   failure the BT starts one extra `MoveTo`; with a primary that keeps failing the BT never
-//!   lets the alternative finish (the chattering detector stops it, naming both), while the
-//!   FSM completes the task through the alternative.
+//!   lets the alternative finish and retries until the primary succeeds or the tick limit (a
+//!   retry loop, not chattering: neither undoes the other's work), while the FSM completes the
+//!   task through the alternative.
 //! - The seq-FSM ends at the first failure, and has no connected states: when `BatteryOk`
 //!   drops it carries on with its plan and ends with `goal_holds == false`.
 //! - An FSM lowered from a chattering BT follows its nominal plan as far as the lowering cut it;
