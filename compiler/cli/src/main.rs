@@ -3,6 +3,7 @@
 //! renders diagnostics and exits 0 (ok), 1 (errors in the input) or 2 (usage or I/O error).
 
 mod commands;
+mod evaluation;
 mod io;
 mod lsp;
 mod render;
@@ -59,6 +60,10 @@ enum Command {
     Run(commands::run::RunArgs),
     /// Run many simulated episodes in parallel and summarise them per target and scenario.
     Batch(commands::batch::BatchArgs),
+    /// Merge batch or shard record files and print the target × scenario table, or draw it.
+    Report(commands::report::ReportArgs),
+    /// List the named scenarios of the simulated lab, one line each.
+    Scenarios,
     /// The paper's metrics (nodes, edges, cyclomatic complexity, graphical/active elements, effort).
     Metrics(commands::metrics::MetricsArgs),
     /// Exact graph edit distance between two policies' compiled structures, with the edit script.
@@ -78,6 +83,8 @@ fn main() -> ExitCode {
         Command::Compile(args) => commands::compile::run(&args, format),
         Command::Run(args) => commands::run::run(&args, format),
         Command::Batch(args) => commands::batch::run(&args, format),
+        Command::Report(args) => commands::report::run(&args),
+        Command::Scenarios => commands::scenarios::run(),
         Command::Metrics(args) => commands::metrics::run(&args, format),
         Command::Diff(args) => commands::diff::run(&args, format),
         Command::Verify(args) => commands::verify::run(&args, format),

@@ -15,7 +15,10 @@ use policyc_ir::model::{EntityId, GroundAction, GroundAtom, Model};
 
 use crate::chatter::{ChatterDetector, ChatterLimit};
 use crate::skill::{ConditionFn, Skill, Status, World};
-use crate::trace::{Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
+use crate::trace::{merge_failures, FailureCount, Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
+
+/// What the trace and the summary say when a skill fails without giving a reason.
+const NO_FAILURE_REASON: &str = "the skill reported failure";
 
 /// The skills and conditions a run cannot start without: the world implements none of these.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -133,6 +136,8 @@ pub(crate) struct Engine<W: ?Sized> {
     recoveries: u64,
     /// A skill failed and no skill has started since: the next start is a recovery.
     failure_unanswered: bool,
+    /// How often each (action, reason its skill gave) failed, for the summary's `failures`.
+    failure_reasons: BTreeMap<(u32, String), u64>,
     detector: ChatterDetector,
     /// Set when the engine itself decides the run must end (chattering).
     stop: Option<(Outcome, String)>,
@@ -219,6 +224,7 @@ impl<W: World + ?Sized> Engine<W> {
             preemptions: 0,
             recoveries: 0,
             failure_unanswered: false,
+            failure_reasons: BTreeMap::new(),
             detector: ChatterDetector::new(config.chatter, action_count),
             stop: None,
         })
@@ -331,9 +337,17 @@ impl<W: World + ?Sized> Engine<W> {
                 self.counts[action as usize].failures += 1;
                 self.failure_unanswered = true;
                 self.detector.on_failure(action);
+                // Counted even without a trace: the summary says why skills failed.
+                let reason = self.actions[action as usize].skill.failure_reason().unwrap_or(NO_FAILURE_REASON);
+                match self.failure_reasons.get_mut(&(action, reason.to_string())) {
+                    Some(count) => *count += 1,
+                    None => {
+                        self.failure_reasons.insert((action, reason.to_string()), 1);
+                    }
+                }
                 if trace.enabled() {
                     let bound = &self.actions[action as usize];
-                    let reason = bound.skill.failure_reason().unwrap_or("the skill reported failure");
+                    let reason = bound.skill.failure_reason().unwrap_or(NO_FAILURE_REASON);
                     trace.record(&TraceEvent::SkillFailure {
                         tick: self.tick,
                         action: Cow::Borrowed(&bound.label),
@@ -433,6 +447,15 @@ impl<W: World + ?Sized> Engine<W> {
         for (bound, counts) in self.actions.iter().zip(&self.counts) {
             skills.insert(bound.label.clone(), *counts);
         }
+        let failures: Vec<FailureCount> = self
+            .failure_reasons
+            .iter()
+            .map(|((action, reason), &count)| FailureCount {
+                skill: self.action_label(*action).to_string(),
+                reason: reason.clone(),
+                count,
+            })
+            .collect();
         RunSummary {
             target: target.to_string(),
             outcome,
@@ -445,6 +468,7 @@ impl<W: World + ?Sized> Engine<W> {
             skills,
             preemptions: self.preemptions,
             recoveries: self.recoveries,
+            failures: merge_failures(&failures),
         }
     }
 }

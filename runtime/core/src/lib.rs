@@ -28,8 +28,12 @@
 //!   [`Outcome::Chattering`] when two actions keep preempting each other
 //!   ([`ChatterLimit`]); the reason names both actions.
 //!
-//! `summary.goal_holds` says whether every goal of the task holds in the world at the end, and
-//! [`RunSummary::is_success`] combines both (what `policyc run` exits 0 for).
+//! The reported outcome is then made to agree with the world: a policy that says it is done
+//! while a goal does not hold ends with [`Outcome::PlanEndedGoalFalse`], and a run that ends
+//! without success while the world's emergency stop is pressed with
+//! [`Outcome::StoppedByEmergency`]. So [`Outcome::Success`] means "every goal holds at the end"
+//! and [`RunSummary::is_success`] is just that (what `policyc run` exits 0 for);
+//! `summary.goal_holds` is kept for the other outcomes (a tick limit with the goal holding).
 //!
 //! For benchmarks and live displays, [`Session`] runs one tick at a time.
 //!
@@ -74,7 +78,10 @@ pub use chatter::ChatterLimit;
 pub use engine::{MissingImplementations, RunConfig};
 pub use skill::{ConditionFn, Skill, Status, World};
 pub use symbolic::{Scenario, ScenarioError, SymbolicWorld};
-pub use trace::{JsonlTrace, MemoryTrace, NoTrace, Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
+pub use trace::{
+    failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome, RunSummary,
+    SkillCounts, TraceEvent, TraceSink,
+};
 
 use engine::{CancelReason, Catalog, Engine};
 use exec::bt::{BtExecutor, FlatBt};
@@ -241,6 +248,7 @@ impl<W: World> Session<W> {
                 self.ended = true;
                 self.engine.cancel_running(world, trace, CancelReason::RunEnded);
                 self.engine.tick = executed;
+                let (outcome, reason) = final_outcome(outcome, reason, self.engine.goal_holds(world), world);
                 let summary = self.engine.summary(world, self.target, outcome, reason);
                 if trace.enabled() {
                     trace.record(&TraceEvent::End { summary: std::borrow::Cow::Borrowed(&summary) });
@@ -270,6 +278,23 @@ pub fn run<W: World>(
     }
     let summary = session.engine.summary(world, session.target, Outcome::TickLimit, "tick limit".to_string());
     Ok(summary)
+}
+
+/// The outcome a run reports, from the one the executor or the engine ended it with: success
+/// only when the goal holds ([`Outcome::PlanEndedGoalFalse`] when the policy says it is done
+/// but it does not), and [`Outcome::StoppedByEmergency`] for a run that ends otherwise while
+/// the world's emergency stop is pressed. Chattering stays chattering: that is the policy's
+/// own doing, whatever the world does.
+fn final_outcome<W: World>(outcome: Outcome, reason: String, goal_holds: bool, world: &W) -> (Outcome, String) {
+    match outcome {
+        Outcome::Success if goal_holds => (outcome, reason),
+        Outcome::Chattering => (outcome, reason),
+        _ if world.emergency_stop_pressed() => {
+            (Outcome::StoppedByEmergency, format!("{reason}, while the emergency stop was pressed"))
+        }
+        Outcome::Success => (Outcome::PlanEndedGoalFalse, format!("{reason}, but the goal does not hold")),
+        _ => (outcome, reason),
+    }
 }
 
 /// The task's goals, whose truth at the end is `RunSummary::goal_holds`.

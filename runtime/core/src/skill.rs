@@ -46,4 +46,9 @@ pub trait World {
     fn disturbances_pending(&self) -> bool {
         false
     }
+    /// Whether an emergency stop holds the robot still now: a run that ends without success
+    /// while it does reports [`crate::Outcome::StoppedByEmergency`]. Default: never.
+    fn emergency_stop_pressed(&self) -> bool {
+        false
+    }
 }

@@ -2,6 +2,18 @@
 //! failure / cancel, conditions that changed), the final [`RunSummary`], and the sinks that
 //! receive them (nothing, memory, or JSON Lines for `policyc run --trace OUT`).
 //!
+//! # The trace format (`--trace OUT.jsonl`)
+//!
+//! One JSON object per line, tagged by `"event"`: `begin` (`target`, `task`), `condition`
+//! (`tick`, `atom`, `value`), `skill_start` / `skill_success` (`tick`, `action`, `node`),
+//! `skill_failure` / `skill_cancel` (the same plus `reason`), `transition` (`tick`, `from`,
+//! `to`, `label`), `tick` (`tick`, `time`, `status`, `active`, `path`) and last `end`
+//! (`summary`: the [`RunSummary`]). Times are world times rounded to the microsecond
+//! ([`round_time`]: `0.3`, not `0.30000000000000004`). The summary's `outcome` is one of the
+//! [`Outcome`] names, `success`, `failure`, `plan-ended-goal-false`, `tick-limit`,
+//! `chattering`, `stopped-by-emergency`, spelled as `policyc run` and batch records spell them;
+//! its `failures` list `{skill, reason, count}` per ground action and reason, sorted.
+//!
 //! Events borrow the labels the executor computed once when it bound the policy, so recording
 //! costs no allocation in the executor; a sink that is not [`TraceSink::enabled`] costs nothing
 //! at all, which is what benchmarks use.
@@ -10,7 +22,7 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::{self, Write};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One thing that happened in a run. Serialised as one JSON object per line, tagged by `event`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -63,6 +75,8 @@ pub enum TraceEvent<'a> {
     /// path to it (BT node ids from the root, HFSM vertex ids; an FSM gives its state index).
     Tick {
         tick: u64,
+        /// World time at the end of the tick, rounded to the microsecond ([`round_time`]).
+        #[serde(serialize_with = "serialize_time")]
         time: f64,
         status: Cow<'a, str>,
         active: Cow<'a, str>,
@@ -216,30 +230,111 @@ impl<Out: Write> TraceSink for JsonlTrace<Out> {
     }
 }
 
-/// How a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
+/// How a run ended: the one vocabulary `policyc run`, the trace, batch records and
+/// `policyc report` share, spelled by [`Outcome::name`] (kebab-case) everywhere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Outcome {
-    /// The policy reached its goal (BT: the root succeeded and no disturbance is pending;
-    /// FSM, seq-FSM: the SUCCESS outcome was reached).
+    /// The policy ended its run and every goal of the task holds in the world (BT, HFSM: the
+    /// root succeeded and no disturbance is pending; FSM, seq-FSM: the SUCCESS state).
     Success,
     /// The policy gave up (the sequential FSM after a skill failure).
     Failure,
+    /// The policy says it is done (an FSM or seq-FSM reached SUCCESS, a plan ran to its end)
+    /// but a goal of the task does not hold in the world.
+    PlanEndedGoalFalse,
     /// `max_ticks` ran out first.
     TickLimit,
     /// The runtime chattering detector stopped two actions that kept undoing each other.
     Chattering,
+    /// The run ended without success while the world's emergency stop was pressed
+    /// ([`crate::World::emergency_stop_pressed`]): the robot was held still, not failing.
+    StoppedByEmergency,
 }
 
 impl Outcome {
+    /// Every outcome, in the order reports list them.
+    pub const ALL: [Outcome; 6] = [
+        Outcome::Success,
+        Outcome::Failure,
+        Outcome::PlanEndedGoalFalse,
+        Outcome::TickLimit,
+        Outcome::Chattering,
+        Outcome::StoppedByEmergency,
+    ];
+
+    /// The kebab-case name, the same as the serialised form.
     pub fn name(self) -> &'static str {
         match self {
             Outcome::Success => "success",
             Outcome::Failure => "failure",
+            Outcome::PlanEndedGoalFalse => "plan-ended-goal-false",
             Outcome::TickLimit => "tick-limit",
             Outcome::Chattering => "chattering",
+            Outcome::StoppedByEmergency => "stopped-by-emergency",
         }
     }
+
+    /// The outcome called `name`, if any.
+    pub fn maybe_from_name(name: &str) -> Option<Outcome> {
+        Outcome::ALL.into_iter().find(|outcome| outcome.name() == name)
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A time for output: world times are whole ticks, but `ticks × 0.1` in binary floating point
+/// prints as `0.30000000000000004`. Rounding to the microsecond gives back the decimal a
+/// person expects (`0.3`) for any tick length that is a whole number of microseconds.
+pub fn round_time(seconds: f64) -> f64 {
+    (seconds * 1e6).round() / 1e6
+}
+
+fn serialize_time<S: serde::Serializer>(seconds: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.serialize_f64(round_time(*seconds))
+}
+
+/// How often one skill failed with one reason, in a run or over a batch cell.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct FailureCount {
+    /// The ground action, `Search(cube)`.
+    pub skill: String,
+    /// What the skill said, `marker not found`.
+    pub reason: String,
+    pub count: u64,
+}
+
+/// Merge `counts` into one entry per (skill, reason), sorted by skill then reason, so the
+/// order never depends on which episode or worker came first.
+pub fn merge_failures<'a>(counts: impl IntoIterator<Item = &'a FailureCount>) -> Vec<FailureCount> {
+    let mut merged: BTreeMap<(&str, &str), u64> = BTreeMap::new();
+    for count in counts {
+        *merged.entry((&count.skill, &count.reason)).or_default() += count.count;
+    }
+    merged
+        .into_iter()
+        .map(|((skill, reason), count)| FailureCount { skill: skill.to_string(), reason: reason.to_string(), count })
+        .collect()
+}
+
+/// `Search(cube): 12 failed — marker not found ×12` lines, one per skill, for summaries.
+pub fn failure_lines(failures: &[FailureCount]) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut index = 0;
+    while index < failures.len() {
+        let skill = &failures[index].skill;
+        let end = failures[index..].iter().position(|f| &f.skill != skill).map_or(failures.len(), |n| index + n);
+        let total: u64 = failures[index..end].iter().map(|f| f.count).sum();
+        let reasons: Vec<String> =
+            failures[index..end].iter().map(|f| format!("{} ×{}", f.reason, f.count)).collect();
+        lines.push(format!("{skill}: {total} failed — {}", reasons.join(", ")));
+        index = end;
+    }
+    lines
 }
 
 /// How often one ground action was started and how each call ended.
@@ -261,7 +356,9 @@ pub struct RunSummary {
     pub reason: String,
     /// Ticks executed.
     pub ticks: u64,
-    /// World time at the end (seconds in the simulator, ticks in the symbolic world).
+    /// World time at the end (seconds in the simulator, ticks in the symbolic world),
+    /// serialised rounded to the microsecond ([`round_time`]).
+    #[serde(serialize_with = "serialize_time")]
     pub time: f64,
     /// Whether every goal of the task holds in the world when the run ends.
     pub goal_holds: bool,
@@ -273,11 +370,14 @@ pub struct RunSummary {
     pub preemptions: u64,
     /// Skill failures after which the policy went on and started another skill.
     pub recoveries: u64,
+    /// Why skills failed: one entry per (ground action, reason), sorted ([`merge_failures`]).
+    pub failures: Vec<FailureCount>,
 }
 
 impl RunSummary {
-    /// A successful run whose goal holds at the end: what `policyc run` exits 0 for.
+    /// A successful run, that is one whose goal holds at the end: what `policyc run` exits 0
+    /// for. The runtime only ever reports [`Outcome::Success`] when the goal holds.
     pub fn is_success(&self) -> bool {
-        self.outcome == Outcome::Success && self.goal_holds
+        self.outcome == Outcome::Success
     }
 }

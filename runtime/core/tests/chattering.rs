@@ -19,8 +19,8 @@ fn the_runtime_detector_stops_the_chattering_example_and_names_both_moves() {
             // The lowering cut the nominal plan where the BT came back to a state it had been in
             // (`PlanEnd::Repeats`) and wired the last step to SUCCESS: this FSM does not loop,
             // it ends "successfully" after two moves with the goal false. The runtime reports
-            // exactly that; `is_success()` is false, so `policyc run` still exits non-zero.
-            assert_eq!(run.summary.outcome, Outcome::Success, "{}", run.summary.reason);
+            // exactly that: `plan-ended-goal-false`, so `policyc run` exits non-zero.
+            assert_eq!(run.summary.outcome, Outcome::PlanEndedGoalFalse, "{}", run.summary.reason);
             assert!(!run.summary.goal_holds);
             assert!(!run.summary.is_success());
             assert_eq!(run.trace.skill_starts(), ["MoveTo(delivery)", "MoveTo(cube)"]);

@@ -1427,4 +1427,9 @@ impl World for SimWorld {
     fn time(&self) -> f64 {
         self.time
     }
+
+    /// The scenario's emergency stop is pressed and not yet released.
+    fn emergency_stop_pressed(&self) -> bool {
+        self.emergency_active()
+    }
 }

@@ -1,9 +1,12 @@
 //! `policyc batch FILE --targets bt,fsm,hfsm --scenarios nominal,… --episodes N [--jobs N]
-//! [--seed S] [--shard I/N] [--out results.jsonl]`: many simulated episodes in parallel.
+//! [--seed S] [--shard I/N] [--out results.jsonl] [--require-success RATE]`: many simulated
+//! episodes in parallel, summarised by the table `policyc report` prints.
 //!
-//! Episode `k` (counted over targets × scenarios × episodes, in that order) always runs with
-//! seed `S + k`, and shard `I/N` runs the episodes with `k % N == I`; so shards run on several
-//! machines produce exactly the records of one big run, and merge by concatenation.
+//! Episode `k` is counted over targets × scenarios × episodes, in that order; episode `e` of
+//! scenario `s` runs with seed `S + s·N + e` for every target, so targets meet the same
+//! disturbances and the report can pair them. Shard `I/N` runs the episodes with
+//! `k % N == I`; so shards run on several machines produce exactly the records of one big run,
+//! and `policyc report` merges them in any order.
 
 use super::{analyze_for_task, expect_bt};
 use crate::commands::compile::Target;
@@ -13,8 +16,8 @@ use crate::render::MessageFormat;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_runtime::{NoTrace, Policy, RunConfig};
 use policyc_sim::episode::run_episode;
+use crate::evaluation::{parse_required_success, render, EpisodeRecord, Evaluation, RequiredSuccess};
 use rayon::prelude::*;
-use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -34,7 +37,8 @@ pub struct BatchArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Seed of episode 0; episode k uses seed + k.
+    /// Seed of the first episode; episode e of the s-th scenario uses seed + s·episodes + e,
+    /// the same for every target.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Run only shard I of N (0-based), e.g. `--shard 3/8`.
@@ -51,6 +55,10 @@ pub struct BatchArgs {
     max_time: f64,
     #[arg(long)]
     task: Option<String>,
+    /// Exit 3 when a cell's success rate is below RATE: `0.9` for every reactive target (bt,
+    /// fsm, hfsm), or per target, `bt=0.9,fsm=0.8`.
+    #[arg(long, value_parser = parse_required_success)]
+    require_success: Option<RequiredSuccess>,
 }
 
 fn parse_shard(text: &str) -> Result<(u64, u64), String> {
@@ -62,26 +70,6 @@ fn parse_shard(text: &str) -> Result<(u64, u64), String> {
         return Err(usage());
     }
     Ok((index, count))
-}
-
-/// One episode's result: a line of `--out`.
-#[derive(Serialize, Clone)]
-struct EpisodeRecord {
-    episode: u64,
-    target: &'static str,
-    scenario: String,
-    seed: u64,
-    outcome: &'static str,
-    success: bool,
-    reason: String,
-    sim_time: f64,
-    ticks: u64,
-    skill_starts: u64,
-    skill_failures: u64,
-    preemptions: u64,
-    recoveries: u64,
-    distance_driven: f64,
-    recharges: u32,
 }
 
 pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError> {
@@ -137,14 +125,16 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
     let mut k = 0u64;
     for &target in &args.targets {
         for (scenario_index, _) in scenarios.iter().enumerate() {
-            for _ in 0..args.episodes {
+            for episode in 0..args.episodes {
                 if args.shard.is_none_or(|(index, count)| k % count == index) {
-                    episodes.push((k, target, scenario_index));
+                    let seed = args.seed.wrapping_add(scenario_index as u64 * args.episodes + episode);
+                    episodes.push((k, target, scenario_index, seed));
                 }
                 k += 1;
             }
         }
     }
+    let batch_episodes = k;
 
     let max_ticks = (args.max_time / policyc_sim::TICK).ceil().max(1.0) as u64;
     let config = RunConfig { max_ticks, ..RunConfig::default() };
@@ -161,9 +151,8 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
     let results: Vec<Result<EpisodeRecord, String>> = pool.install(|| {
         episodes
             .par_iter()
-            .map(|&(k, target, scenario_index)| {
+            .map(|&(k, target, scenario_index, seed)| {
                 let (scenario_name, scenario) = &scenarios[scenario_index];
-                let seed = args.seed.wrapping_add(k);
                 let episode = run_episode(
                     &policy_of(target),
                     model,
@@ -178,20 +167,23 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
                 progress.inc(1);
                 Ok(EpisodeRecord {
                     episode: k,
-                    target: target.name(),
+                    batch_episodes,
+                    target: target.name().to_string(),
                     scenario: scenario_name.clone(),
                     seed,
-                    outcome: summary.outcome.name(),
+                    outcome: summary.outcome,
                     success: summary.is_success(),
                     reason: summary.reason,
-                    sim_time: stats.sim_time,
+                    sim_time: policyc_runtime::round_time(stats.sim_time),
                     ticks: summary.ticks,
                     skill_starts: summary.skill_starts,
                     skill_failures: summary.skill_failures,
                     preemptions: summary.preemptions,
                     recoveries: summary.recoveries,
-                    distance_driven: stats.distance_driven,
+                    distance_driven: crate::evaluation::round_to(stats.distance_driven, 1e3),
                     recharges: stats.recharges,
+                    battery_min: crate::evaluation::round_to(stats.battery_min, 1e6),
+                    failures: summary.failures,
                 })
             })
             .collect()
@@ -207,46 +199,7 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
         }
         write_atomically(path, jsonl.as_bytes())?;
     }
-    write_output(None, &summary_table(&records, &args.targets, &scenarios))?;
-    Ok(ExitCode::SUCCESS)
-}
-
-/// Success rate, mean and 95th-percentile sim time, mean recoveries per target × scenario.
-fn summary_table(
-    records: &[EpisodeRecord],
-    targets: &[Target],
-    scenarios: &[(String, policyc_sim::Scenario)],
-) -> String {
-    let mut out = format!(
-        "{:<8} {:<22} {:>8} {:>8} {:>10} {:>10} {:>10}\n",
-        "target", "scenario", "episodes", "success", "mean time", "p95 time", "recoveries"
-    );
-    for &target in targets {
-        for (scenario, _) in scenarios {
-            let rows: Vec<&EpisodeRecord> =
-                records.iter().filter(|r| r.target == target.name() && &r.scenario == scenario).collect();
-            if rows.is_empty() {
-                continue;
-            }
-            let n = rows.len() as f64;
-            let successes = rows.iter().filter(|r| r.success).count() as f64;
-            let mut times: Vec<f64> = rows.iter().map(|r| r.sim_time).collect();
-            times.sort_by(f64::total_cmp);
-            let mean = times.iter().sum::<f64>() / n;
-            // Nearest-rank percentile.
-            let p95 = times[((0.95 * n).ceil() as usize).clamp(1, times.len()) - 1];
-            let recoveries = rows.iter().map(|r| r.recoveries as f64).sum::<f64>() / n;
-            out += &format!(
-                "{:<8} {:<22} {:>8} {:>7.0}% {:>9.1}s {:>9.1}s {:>10.2}\n",
-                target.name(),
-                scenario,
-                rows.len(),
-                100.0 * successes / n,
-                mean,
-                p95,
-                recoveries
-            );
-        }
-    }
-    out
+    let evaluation = Evaluation::of(&records);
+    write_output(None, &render::table(&evaluation))?;
+    Ok(super::report::check_required_success(args.require_success.as_ref(), &evaluation))
 }

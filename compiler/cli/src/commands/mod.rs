@@ -6,7 +6,9 @@ pub mod compile;
 pub mod diff;
 pub mod fmt;
 pub mod metrics;
+pub mod report;
 pub mod run;
+pub mod scenarios;
 pub mod verify;
 
 use crate::io::{read_source, CliError};

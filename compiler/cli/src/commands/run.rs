@@ -2,8 +2,9 @@
 //! [--trace OUT.jsonl] [--plot OUT.svg] [--max-time SECONDS] [--max-ticks N]`: run the policy
 //! on the simulated lab (the default) or the symbolic world and print a summary.
 //!
-//! Exit codes: 0 when the run succeeded and the goal holds at the end; 3 when it ran but ended
-//! otherwise (failure, tick limit, chattering); 1 for errors in the policy (including names the
+//! Exit codes: 0 when the outcome is `success` (the goal holds at the end); 3 when it ran but
+//! ended otherwise (`failure`, `plan-ended-goal-false`, `tick-limit`, `chattering`,
+//! `stopped-by-emergency`); 1 for errors in the policy (including names the
 //! world does not know); 2 for usage and I/O errors.
 
 use super::{analyze_for_task, expect_bt, options};
@@ -29,9 +30,16 @@ pub struct RunArgs {
     /// physics), or a world TOML file.
     #[arg(long, default_value = "lab")]
     pub world: String,
-    /// A scenario by name (nominal, battery-drain, cube-moved-after-done, nav-blocked,
-    /// grasp-failure, cube-dropped, emergency) or a scenario TOML file.
-    #[arg(long, default_value = "nominal")]
+    /// A scenario by name, a scenario TOML file, or `help` to list the named ones:
+    /// nominal: no disturbance;
+    /// battery-drain: the battery drops to 15% once a cube has been carried 0.5 m;
+    /// cube-moved-after-done: 3 s after delivery a person moves the cube back;
+    /// nav-blocked: an obstacle blocks the first MoveTo's target for 8 s;
+    /// grasp-failure: the first grasp slips;
+    /// cube-dropped: the carried cube slips from the gripper once;
+    /// emergency: the emergency stop is pressed from 6 s to 14 s;
+    /// random-faults: seeded random grasp slips (p 0.2) and drops (p 0.15).
+    #[arg(long, default_value = "nominal", verbatim_doc_comment)]
     pub scenario: String,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -61,6 +69,9 @@ const DEFAULT_MAX_TIME: f64 = 900.0;
 const DEFAULT_SYMBOLIC_TICKS: u64 = 10_000;
 
 pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> {
+    if args.scenario == "help" {
+        return super::scenarios::run();
+    }
     let (analysis, task) =
         match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), format)? {
             Ok(found) => found,
@@ -255,10 +266,10 @@ fn progress_bar() -> Option<indicatif::ProgressBar> {
 
 fn print_summary(summary: &RunSummary, stats: Option<&policyc_sim::RunStats>, wall_seconds: f64) {
     let mut out = String::new();
-    let verdict = if summary.is_success() { "success" } else { summary.outcome.name() };
-    out += &format!("outcome: {verdict} — {}\n", summary.reason);
-    if !summary.goal_holds {
-        out += "goal: does not hold at the end\n";
+    // One outcome vocabulary: `success` is reported only when the goal holds at the end.
+    out += &format!("outcome: {} — {}\n", summary.outcome, summary.reason);
+    if !summary.is_success() && summary.goal_holds {
+        out += "goal: holds at the end\n";
     }
     match stats {
         Some(stats) => {
@@ -286,6 +297,13 @@ fn print_summary(summary: &RunSummary, stats: Option<&policyc_sim::RunStats>, wa
             "  {action}: {} started, {} succeeded, {} failed, {} cancelled\n",
             counts.starts, counts.successes, counts.failures, counts.cancels
         );
+    }
+    let failures = policyc_runtime::failure_lines(&summary.failures);
+    if !failures.is_empty() {
+        out += "failure reasons:\n";
+        for line in failures {
+            out += &format!("  {line}\n");
+        }
     }
     // A closed stdout is not worth an error at the end of a run.
     let _ = crate::io::write_output(None, &out);
