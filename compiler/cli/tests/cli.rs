@@ -332,3 +332,188 @@ fn batch_shards_merge_into_the_full_run() {
     assert_eq!(merged, sorted(read("all.jsonl")));
     assert_eq!(merged.len(), 4);
 }
+
+/// `policyc batch … --out FILE` with `extra` options: its output, after checking it exited `code`.
+fn batch_to(file: &Path, extra: &[&str], code: i32) -> Output {
+    let out_path = file.display().to_string();
+    let mut args = vec![
+        "batch",
+        "examples/fetch.pol",
+        "--targets",
+        "bt,seq-fsm",
+        "--scenarios",
+        "nominal,grasp-failure",
+        "--episodes",
+        "2",
+        "--jobs",
+        "2",
+        "--out",
+        &out_path,
+    ];
+    args.extend_from_slice(extra);
+    let output = policyc(&args);
+    assert_eq!(output.status.code(), Some(code), "{}{}", stdout(&output), stderr(&output));
+    output
+}
+
+#[test]
+fn report_on_shards_in_reverse_order_prints_what_the_unsharded_batch_prints() {
+    let dir = temp_dir("report");
+    let full = batch_to(&dir.join("all.jsonl"), &[], 0);
+    for shard in 0..3 {
+        batch_to(&dir.join(format!("shard-{shard}.jsonl")), &["--shard", &format!("{shard}/3")], 0);
+    }
+    let shard = |i: u32| dir.join(format!("shard-{i}.jsonl")).display().to_string();
+    let report = policyc(&["report", &shard(2), &shard(1), &shard(0)]);
+    assert_eq!(report.status.code(), Some(0), "{}", stderr(&report));
+    assert_eq!(stdout(&report), stdout(&full), "the same table through the same code");
+    assert_eq!(stderr(&report), "", "nothing missing");
+    let table = stdout(&full);
+    assert!(table.contains("seq-fsm  grasp-failure") && table.contains("0/2"), "{table}");
+    assert!(table.contains("Pick(cube): 2 failed — grasp slipped ×2"), "failure reasons: {table}");
+    assert!(table.contains("bt only 2, seq-fsm only 0, both 0, of 2 seeds"), "paired: {table}");
+
+    // A shard given twice counts once; a shard left out is reported by episode index.
+    let partial = policyc(&["report", &shard(0), &shard(2), &shard(0)]);
+    assert_eq!(partial.status.code(), Some(0), "{}", stderr(&partial));
+    assert_eq!(
+        stderr(&partial),
+        "warning: 2 of 8 episodes are missing (a shard did not run or was not given): 1, 4\n"
+    );
+    assert_ne!(stdout(&partial), stdout(&full));
+}
+
+#[test]
+fn report_writes_json_csv_svg_and_html_and_rejects_a_line_that_is_not_a_record() {
+    let dir = temp_dir("report-formats");
+    let records = dir.join("all.jsonl");
+    batch_to(&records, &["--episodes", "1"], 0);
+    let records = records.display().to_string();
+    let json = policyc(&["report", &records, "--format", "json"]);
+    let value: serde_json::Value = serde_json::from_str(&stdout(&json)).expect("JSON");
+    assert_eq!(value["cells"].as_array().map(Vec::len), Some(4), "{value}");
+    assert_eq!(value["cells"][0]["interval"][1], serde_json::json!(1.0));
+    let csv = policyc(&["report", &records, "--format", "csv"]);
+    assert_eq!(stdout(&csv).lines().count(), 5, "{}", stdout(&csv));
+    for name in ["report.svg", "report.html"] {
+        let path = dir.join(name);
+        let out = policyc(&["report", &records, "-o", &path.display().to_string()]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let text = std::fs::read_to_string(&path).expect("written");
+        assert!(text.contains("<svg") && text.contains("success rate with 95% Wilson interval"), "{name}");
+    }
+    let wrong = policyc(&["report", &records, "-o", &dir.join("report.png").display().to_string()]);
+    assert_eq!(wrong.status.code(), Some(2));
+    assert!(stderr(&wrong).contains(".svg or .html"), "{}", stderr(&wrong));
+
+    let bad = dir.join("bad.jsonl");
+    std::fs::write(&bad, "{\"episode\": 0}\n").expect("write");
+    let out = policyc(&["report", &bad.display().to_string()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("bad.jsonl:1: not a `policyc batch` record"), "{}", stderr(&out));
+}
+
+#[test]
+fn batch_require_success_exits_3_naming_the_cell_below_it() {
+    let dir = temp_dir("require");
+    // Five simulated seconds are not enough to fetch the cube: the BT cell has no success.
+    let args = ["--targets", "bt", "--scenarios", "nominal", "--max-time", "5"];
+    let below = batch_to(&dir.join("a.jsonl"), &[&args[..], &["--require-success", "0.99"]].concat(), 3);
+    assert!(stderr(&below).contains("bt × nominal: 0/2 = 0.0% is below the required 99.0%"), "{}", stderr(&below));
+    assert!(stdout(&below).contains("tick-limit 2"), "{}", stdout(&below));
+    batch_to(&dir.join("b.jsonl"), &[&args[..], &["--require-success", "0.0"]].concat(), 0);
+    batch_to(&dir.join("c.jsonl"), &[&args[..], &["--require-success", "fsm=0.99"]].concat(), 0);
+    let bad = policyc(&["batch", "examples/fetch.pol", "--require-success", "2"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("not a success rate"), "{}", stderr(&bad));
+}
+
+#[test]
+fn batch_records_agree_on_the_outcome_and_give_failure_reasons() {
+    let dir = temp_dir("records");
+    let path = dir.join("r.jsonl");
+    batch_to(&path, &["--episodes", "1"], 0);
+    let text = std::fs::read_to_string(&path).expect("records");
+    let records: Vec<serde_json::Value> =
+        text.lines().map(|line| serde_json::from_str(line).expect("JSON")).collect();
+    for record in &records {
+        assert_eq!(record["success"] == true, record["outcome"] == "success", "{record}");
+        let time = record["sim_time"].to_string();
+        assert!(time.len() <= 8, "no floating-point noise: {time}");
+    }
+    let seq = records.iter().find(|r| r["target"] == "seq-fsm" && r["scenario"] == "grasp-failure").expect("record");
+    assert_eq!(seq["outcome"], "failure");
+    assert_eq!(seq["failures"], serde_json::json!([{"skill": "Pick(cube)", "reason": "grasp slipped", "count": 1}]));
+    // The same (scenario, episode) gets the same seed for every target.
+    let seed = |target: &str| records.iter().find(|r| r["target"] == target && r["scenario"] == "grasp-failure").map(|r| r["seed"].clone());
+    assert_eq!(seed("bt"), seed("seq-fsm"));
+}
+
+#[test]
+fn every_named_scenario_is_listed_by_scenarios_and_run_help() {
+    let list = policyc(&["scenarios"]);
+    assert_eq!(list.status.code(), Some(0));
+    let help = policyc(&["run", "--help"]);
+    let via_run = policyc(&["run", "examples/fetch.pol", "--target", "bt", "--scenario", "help"]);
+    assert_eq!(stdout(&via_run), stdout(&list));
+    for name in ["nominal", "battery-drain", "cube-moved-after-done", "nav-blocked", "grasp-failure", "cube-dropped", "emergency", "random-faults"] {
+        assert!(stdout(&list).lines().any(|line| line.starts_with(name)), "{name}: {}", stdout(&list));
+        assert!(stdout(&help).contains(&format!("{name}:")), "run --help lists {name}");
+    }
+}
+
+#[test]
+fn the_symbolic_scenario_example_runs_and_the_summary_gives_failure_reasons() {
+    let out = policyc(&[
+        "run",
+        "examples/recharge.pol",
+        "--target",
+        "bt",
+        "--world",
+        "symbolic",
+        "--scenario",
+        "examples/recharge_symbolic.toml",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", stdout(&out), stderr(&out));
+    let text = stdout(&out);
+    assert!(text.starts_with("outcome: success"), "{text}");
+    assert!(text.contains("failure reasons:\n  MoveTo(cube): 1 failed — path blocked ×1\n"), "{text}");
+    assert!(text.contains("Recharge"), "the battery drop was answered: {text}");
+}
+
+#[test]
+fn an_fsm_that_ends_with_the_goal_false_says_so_in_one_outcome() {
+    let dir = temp_dir("outcome");
+    let trace = dir.join("t.jsonl");
+    let out = policyc(&[
+        "run",
+        "examples/chattering.pol",
+        "--target",
+        "fsm",
+        "--allow",
+        "chattering",
+        "--trace",
+        &trace.display().to_string(),
+    ]);
+    assert_eq!(out.status.code(), Some(3), "{}{}", stdout(&out), stderr(&out));
+    let text = stdout(&out);
+    assert!(text.starts_with("outcome: plan-ended-goal-false — the FSM reached SUCCESS, but the goal does not hold"), "{text}");
+    let trace = std::fs::read_to_string(&trace).expect("trace");
+    let end: serde_json::Value = serde_json::from_str(trace.lines().last().expect("an end event")).expect("JSON");
+    assert_eq!(end["summary"]["outcome"], "plan-ended-goal-false");
+    for line in trace.lines() {
+        let event: serde_json::Value = serde_json::from_str(line).expect("JSON");
+        if let Some(time) = event.get("time") {
+            assert!(time.to_string().len() <= 8, "no floating-point noise: {line}");
+        }
+    }
+}
+
+#[test]
+fn a_run_that_ends_during_the_emergency_stop_is_stopped_by_emergency() {
+    let out = policyc(&["run", "examples/emergency_stop.pol", "--target", "bt", "--scenario", "emergency", "--max-time", "10"]);
+    assert_eq!(out.status.code(), Some(3), "{}{}", stdout(&out), stderr(&out));
+    assert!(stdout(&out).starts_with("outcome: stopped-by-emergency"), "{}", stdout(&out));
+    let tick_limit = policyc(&["run", "examples/fetch.pol", "--target", "bt", "--max-time", "5"]);
+    assert!(stdout(&tick_limit).starts_with("outcome: tick-limit"), "{}", stdout(&tick_limit));
+}

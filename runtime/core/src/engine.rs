@@ -339,12 +339,7 @@ impl<W: World + ?Sized> Engine<W> {
                 self.detector.on_failure(action);
                 // Counted even without a trace: the summary says why skills failed.
                 let reason = self.actions[action as usize].skill.failure_reason().unwrap_or(NO_FAILURE_REASON);
-                match self.failure_reasons.get_mut(&(action, reason.to_string())) {
-                    Some(count) => *count += 1,
-                    None => {
-                        self.failure_reasons.insert((action, reason.to_string()), 1);
-                    }
-                }
+                *self.failure_reasons.entry((action, reason.to_string())).or_insert(0) += 1;
                 if trace.enabled() {
                     let bound = &self.actions[action as usize];
                     let reason = bound.skill.failure_reason().unwrap_or(NO_FAILURE_REASON);

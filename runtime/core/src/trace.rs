@@ -313,7 +313,7 @@ pub struct FailureCount {
 pub fn merge_failures<'a>(counts: impl IntoIterator<Item = &'a FailureCount>) -> Vec<FailureCount> {
     let mut merged: BTreeMap<(&str, &str), u64> = BTreeMap::new();
     for count in counts {
-        *merged.entry((&count.skill, &count.reason)).or_default() += count.count;
+        *merged.entry((count.skill.as_str(), count.reason.as_str())).or_default() += count.count;
     }
     merged
         .into_iter()

@@ -153,15 +153,12 @@ pub fn svg(evaluation: &Evaluation, title: &str) -> Result<String, String> {
     Ok(out)
 }
 
-fn draw_cell_label<DB: DrawingBackend>(
-    root: &DrawingArea<DB, plotters::coord::Shift>,
+fn draw_cell_label(
+    root: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
     cell: &Cell,
     x: i32,
     y: i32,
-) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<(), String> {
     root.draw(&Text::new(cell.target.clone(), (x, y), text_style(13, HPos::Center, VPos::Top)))
         .map_err(draw_error)?;
     root.draw(&Text::new(cell.scenario.clone(), (x, y + 16), text_style(11, HPos::Center, VPos::Top)))
