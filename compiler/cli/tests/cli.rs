@@ -333,18 +333,23 @@ fn batch_shards_merge_into_the_full_run() {
     assert_eq!(merged.len(), 4);
 }
 
-/// `policyc batch … --out FILE` with `extra` options: its output, after checking it exited `code`.
-fn batch_to(file: &Path, extra: &[&str], code: i32) -> Output {
+/// `policyc batch examples/fetch.pol --out FILE` on bt and seq-fsm × nominal and
+/// grasp-failure, `episodes` each, with `extra` options: its output, after checking it exited `code`.
+fn batch_to(file: &Path, episodes: &str, extra: &[&str], code: i32) -> Output {
+    batch_of(file, "bt,seq-fsm", "nominal,grasp-failure", episodes, extra, code)
+}
+
+fn batch_of(file: &Path, targets: &str, scenarios: &str, episodes: &str, extra: &[&str], code: i32) -> Output {
     let out_path = file.display().to_string();
     let mut args = vec![
         "batch",
         "examples/fetch.pol",
         "--targets",
-        "bt,seq-fsm",
+        targets,
         "--scenarios",
-        "nominal,grasp-failure",
+        scenarios,
         "--episodes",
-        "2",
+        episodes,
         "--jobs",
         "2",
         "--out",
@@ -359,9 +364,9 @@ fn batch_to(file: &Path, extra: &[&str], code: i32) -> Output {
 #[test]
 fn report_on_shards_in_reverse_order_prints_what_the_unsharded_batch_prints() {
     let dir = temp_dir("report");
-    let full = batch_to(&dir.join("all.jsonl"), &[], 0);
+    let full = batch_to(&dir.join("all.jsonl"), "2", &[], 0);
     for shard in 0..3 {
-        batch_to(&dir.join(format!("shard-{shard}.jsonl")), &["--shard", &format!("{shard}/3")], 0);
+        batch_to(&dir.join(format!("shard-{shard}.jsonl")), "2", &["--shard", &format!("{shard}/3")], 0);
     }
     let shard = |i: u32| dir.join(format!("shard-{i}.jsonl")).display().to_string();
     let report = policyc(&["report", &shard(2), &shard(1), &shard(0)]);
@@ -378,7 +383,7 @@ fn report_on_shards_in_reverse_order_prints_what_the_unsharded_batch_prints() {
     assert_eq!(partial.status.code(), Some(0), "{}", stderr(&partial));
     assert_eq!(
         stderr(&partial),
-        "warning: 2 of 8 episodes are missing (a shard did not run or was not given): 1, 4\n"
+        "warning: 3 of 8 episodes are missing (a shard did not run or was not given): 1, 4, 7\n"
     );
     assert_ne!(stdout(&partial), stdout(&full));
 }
@@ -387,7 +392,7 @@ fn report_on_shards_in_reverse_order_prints_what_the_unsharded_batch_prints() {
 fn report_writes_json_csv_svg_and_html_and_rejects_a_line_that_is_not_a_record() {
     let dir = temp_dir("report-formats");
     let records = dir.join("all.jsonl");
-    batch_to(&records, &["--episodes", "1"], 0);
+    batch_to(&records, "1", &[], 0);
     let records = records.display().to_string();
     let json = policyc(&["report", &records, "--format", "json"]);
     let value: serde_json::Value = serde_json::from_str(&stdout(&json)).expect("JSON");
@@ -417,12 +422,17 @@ fn report_writes_json_csv_svg_and_html_and_rejects_a_line_that_is_not_a_record()
 fn batch_require_success_exits_3_naming_the_cell_below_it() {
     let dir = temp_dir("require");
     // Five simulated seconds are not enough to fetch the cube: the BT cell has no success.
-    let args = ["--targets", "bt", "--scenarios", "nominal", "--max-time", "5"];
-    let below = batch_to(&dir.join("a.jsonl"), &[&args[..], &["--require-success", "0.99"]].concat(), 3);
+    let run = |name: &str, required: &str, code: i32| {
+        batch_of(&dir.join(name), "bt", "nominal", "2", &["--max-time", "5", "--require-success", required], code)
+    };
+    let below = run("a.jsonl", "0.99", 3);
     assert!(stderr(&below).contains("bt × nominal: 0/2 = 0.0% is below the required 99.0%"), "{}", stderr(&below));
     assert!(stdout(&below).contains("tick-limit 2"), "{}", stdout(&below));
-    batch_to(&dir.join("b.jsonl"), &[&args[..], &["--require-success", "0.0"]].concat(), 0);
-    batch_to(&dir.join("c.jsonl"), &[&args[..], &["--require-success", "fsm=0.99"]].concat(), 0);
+    run("b.jsonl", "0.0", 0);
+    run("c.jsonl", "fsm=0.99", 0);
+    run("d.jsonl", "bt=0.5,fsm=0.99", 3);
+    let twice = batch_of(&dir.join("e.jsonl"), "bt,fsm,bt", "nominal", "1", &[], 2);
+    assert!(stderr(&twice).contains("`bt` is given twice"), "{}", stderr(&twice));
     let bad = policyc(&["batch", "examples/fetch.pol", "--require-success", "2"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(stderr(&bad).contains("not a success rate"), "{}", stderr(&bad));
@@ -432,7 +442,7 @@ fn batch_require_success_exits_3_naming_the_cell_below_it() {
 fn batch_records_agree_on_the_outcome_and_give_failure_reasons() {
     let dir = temp_dir("records");
     let path = dir.join("r.jsonl");
-    batch_to(&path, &["--episodes", "1"], 0);
+    batch_to(&path, "1", &[], 0);
     let text = std::fs::read_to_string(&path).expect("records");
     let records: Vec<serde_json::Value> =
         text.lines().map(|line| serde_json::from_str(line).expect("JSON")).collect();

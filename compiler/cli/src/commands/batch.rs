@@ -61,6 +61,11 @@ pub struct BatchArgs {
     require_success: Option<RequiredSuccess>,
 }
 
+/// The first name that occurs earlier in `names` too.
+fn first_repeated<'a>(names: &[&'a str]) -> Option<&'a str> {
+    names.iter().enumerate().find(|(index, name)| names[..*index].contains(name)).map(|(_, name)| *name)
+}
+
 fn parse_shard(text: &str) -> Result<(u64, u64), String> {
     let usage = || format!("`{text}` is not a shard: write I/N with 0 <= I < N, e.g. 0/4");
     let (index, count) = text.split_once('/').ok_or_else(usage)?;
@@ -77,6 +82,14 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
         return Err(CliError(
             "`policyc batch` runs simulated episodes: use `--world lab` or a world file".into(),
         ));
+    }
+    // A target or scenario given twice would merge two runs into one cell of the table.
+    let targets: Vec<&str> = args.targets.iter().map(|t| t.name()).collect();
+    let scenario_names: Vec<&str> = args.scenarios.iter().map(String::as_str).collect();
+    for (option, names) in [("--targets", &targets), ("--scenarios", &scenario_names)] {
+        if let Some(name) = first_repeated(names) {
+            return Err(CliError(format!("`{name}` is given twice in {option}")));
+        }
     }
     let (analysis, task) =
         match analyze_for_task(&args.file, args.task.as_deref(), Default::default(), format)? {
