@@ -16,7 +16,10 @@ use policyc_syntax::{Code, Diagnostic, Span};
 
 use crate::chatter::{Chatter, ChatterDetector, ChatterLimit};
 use crate::skill::{ConditionFn, ParamSignature, Signature, Skill, Status, World};
-use crate::trace::{Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
+use crate::trace::{merge_failures, FailureCount, Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
+
+/// What the trace and the summary say when a skill fails without giving a reason.
+const NO_FAILURE_REASON: &str = "the skill reported failure";
 
 /// Whether a mismatch concerns a skill or a condition of the policy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -444,6 +447,8 @@ pub(crate) struct Engine<W: ?Sized> {
     recoveries: u64,
     /// A skill failed and no skill has started since: the next start is a recovery.
     failure_unanswered: bool,
+    /// How often each (action, reason its skill gave) failed, for the summary's `failures`.
+    failure_reasons: BTreeMap<(u32, String), u64>,
     detector: ChatterDetector,
     /// Set when the engine itself decides the run must end (chattering).
     stop: Option<(Outcome, String)>,
@@ -544,6 +549,7 @@ impl<W: World + ?Sized> Engine<W> {
             preemptions: 0,
             recoveries: 0,
             failure_unanswered: false,
+            failure_reasons: BTreeMap::new(),
             detector: ChatterDetector::new(config.chatter, model, &catalog.action_order, &catalog.atom_order),
             stop: None,
         })
@@ -656,9 +662,12 @@ impl<W: World + ?Sized> Engine<W> {
                 self.counts[action as usize].failures += 1;
                 self.failure_unanswered = true;
                 self.detector_hook(world, |detector, holds| detector.on_end(action, false, holds));
+                // Counted even without a trace: the summary says why skills failed.
+                let reason = self.actions[action as usize].skill.failure_reason().unwrap_or(NO_FAILURE_REASON);
+                *self.failure_reasons.entry((action, reason.to_string())).or_insert(0) += 1;
                 if trace.enabled() {
                     let bound = &self.actions[action as usize];
-                    let reason = bound.skill.failure_reason().unwrap_or("the skill reported failure");
+                    let reason = bound.skill.failure_reason().unwrap_or(NO_FAILURE_REASON);
                     trace.record(&TraceEvent::SkillFailure {
                         tick: self.tick,
                         action: Cow::Borrowed(&bound.label),
@@ -777,6 +786,15 @@ impl<W: World + ?Sized> Engine<W> {
         for (bound, counts) in self.actions.iter().zip(&self.counts) {
             skills.insert(bound.label.clone(), *counts);
         }
+        let failures: Vec<FailureCount> = self
+            .failure_reasons
+            .iter()
+            .map(|((action, reason), &count)| FailureCount {
+                skill: self.action_label(*action).to_string(),
+                reason: reason.clone(),
+                count,
+            })
+            .collect();
         RunSummary {
             target: target.to_string(),
             outcome,
@@ -789,6 +807,7 @@ impl<W: World + ?Sized> Engine<W> {
             skills,
             preemptions: self.preemptions,
             recoveries: self.recoveries,
+            failures: merge_failures(&failures),
         }
     }
 }

@@ -1,10 +1,13 @@
 //! `policyc batch FILE --targets bt,fsm,hfsm --scenarios nominal,… --episodes N [--jobs N]
-//! [--seed S] [--shard I/N] [--out results.jsonl] [--chatter N/WINDOW|off]`: many simulated
-//! episodes in parallel.
+//! [--seed S] [--shard I/N] [--out results.jsonl] [--chatter N/WINDOW|off]
+//! [--require-success RATE]`: many simulated episodes in parallel, summarised by the table
+//! `policyc report` prints.
 //!
-//! Episode `k` (counted over targets × scenarios × episodes, in that order) always runs with
-//! seed `S + k`, and shard `I/N` runs the episodes with `k % N == I`; so shards run on several
-//! machines produce exactly the records of one big run, and merge by concatenation.
+//! Episode `k` is counted over targets × scenarios × episodes, in that order; episode `e` of
+//! scenario `s` runs with seed `S + s·N + e` for every target, so targets meet the same
+//! disturbances and the report can pair them. Shard `I/N` runs the episodes with
+//! `k % N == I`; so shards run on several machines produce exactly the records of one big run,
+//! and `policyc report` merges them in any order.
 
 use super::{analyze_for_task, expect_bt, options};
 use crate::commands::compile::Target;
@@ -15,8 +18,8 @@ use crate::Allow;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_runtime::{NoTrace, Policy, RunConfig};
 use policyc_sim::episode::run_episode;
+use crate::evaluation::{parse_required_success, render, EpisodeRecord, Evaluation, RequiredSuccess};
 use rayon::prelude::*;
-use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -36,7 +39,8 @@ pub struct BatchArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Seed of episode 0; episode k uses seed + k.
+    /// Seed of the first episode; episode e of the s-th scenario uses seed + s·episodes + e,
+    /// the same for every target.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Run only shard I of N (0-based), e.g. `--shard 3/8`.
@@ -58,6 +62,15 @@ pub struct BatchArgs {
     allow: Vec<Allow>,
     #[command(flatten)]
     chatter: ChatterArg,
+    /// Exit 3 when a cell's success rate is below RATE: `0.9` for every reactive target (bt,
+    /// fsm, hfsm), or per target, `bt=0.9,fsm=0.8`.
+    #[arg(long, value_parser = parse_required_success)]
+    require_success: Option<RequiredSuccess>,
+}
+
+/// The first name that occurs earlier in `names` too.
+fn first_repeated<'a>(names: &[&'a str]) -> Option<&'a str> {
+    names.iter().enumerate().find(|(index, name)| names[..*index].contains(name)).map(|(_, name)| *name)
 }
 
 fn parse_shard(text: &str) -> Result<(u64, u64), String> {
@@ -71,31 +84,19 @@ fn parse_shard(text: &str) -> Result<(u64, u64), String> {
     Ok((index, count))
 }
 
-/// One episode's result: a line of `--out`.
-#[derive(Serialize, Clone)]
-struct EpisodeRecord {
-    episode: u64,
-    target: &'static str,
-    scenario: String,
-    seed: u64,
-    outcome: &'static str,
-    success: bool,
-    reason: String,
-    sim_time: f64,
-    ticks: u64,
-    skill_starts: u64,
-    skill_failures: u64,
-    preemptions: u64,
-    recoveries: u64,
-    distance_driven: f64,
-    recharges: u32,
-}
-
 pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError> {
     if args.world == "symbolic" {
         return Err(CliError(
             "`policyc batch` runs simulated episodes: use `--world lab` or a world file".into(),
         ));
+    }
+    // A target or scenario given twice would merge two runs into one cell of the table.
+    let targets: Vec<&str> = args.targets.iter().map(|t| t.name()).collect();
+    let scenario_names: Vec<&str> = args.scenarios.iter().map(String::as_str).collect();
+    for (option, names) in [("--targets", &targets), ("--scenarios", &scenario_names)] {
+        if let Some(name) = first_repeated(names) {
+            return Err(CliError(format!("`{name}` is given twice in {option}")));
+        }
     }
     let (analysis, task) =
         match analyze_for_task(&args.file, args.task.as_deref(), options(&args.allow), format)? {
@@ -146,14 +147,16 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
     let mut k = 0u64;
     for &target in &args.targets {
         for (scenario_index, _) in scenarios.iter().enumerate() {
-            for _ in 0..args.episodes {
+            for episode in 0..args.episodes {
                 if args.shard.is_none_or(|(index, count)| k % count == index) {
-                    episodes.push((k, target, scenario_index));
+                    let seed = args.seed.wrapping_add(scenario_index as u64 * args.episodes + episode);
+                    episodes.push((k, target, scenario_index, seed));
                 }
                 k += 1;
             }
         }
     }
+    let batch_episodes = k;
 
     let max_ticks = (args.max_time / policyc_sim::TICK).ceil().max(1.0) as u64;
     let config = RunConfig { max_ticks, chatter: args.chatter.limit.0 };
@@ -170,9 +173,8 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
     let results: Vec<Result<EpisodeRecord, String>> = pool.install(|| {
         episodes
             .par_iter()
-            .map(|&(k, target, scenario_index)| {
+            .map(|&(k, target, scenario_index, seed)| {
                 let (scenario_name, scenario) = &scenarios[scenario_index];
-                let seed = args.seed.wrapping_add(k);
                 let episode = run_episode(
                     &policy_of(target),
                     model,
@@ -187,20 +189,23 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
                 progress.inc(1);
                 Ok(EpisodeRecord {
                     episode: k,
-                    target: target.name(),
+                    batch_episodes,
+                    target: target.name().to_string(),
                     scenario: scenario_name.clone(),
                     seed,
-                    outcome: summary.outcome.name(),
+                    outcome: summary.outcome,
                     success: summary.is_success(),
                     reason: summary.reason,
-                    sim_time: stats.sim_time,
+                    sim_time: policyc_runtime::round_time(stats.sim_time),
                     ticks: summary.ticks,
                     skill_starts: summary.skill_starts,
                     skill_failures: summary.skill_failures,
                     preemptions: summary.preemptions,
                     recoveries: summary.recoveries,
-                    distance_driven: stats.distance_driven,
+                    distance_driven: crate::evaluation::round_to(stats.distance_driven, 1e3),
                     recharges: stats.recharges,
+                    battery_min: crate::evaluation::round_to(stats.battery_min, 1e6),
+                    failures: summary.failures,
                 })
             })
             .collect()
@@ -216,46 +221,7 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
         }
         write_atomically(path, jsonl.as_bytes())?;
     }
-    write_output(None, &summary_table(&records, &args.targets, &scenarios))?;
-    Ok(ExitCode::SUCCESS)
-}
-
-/// Success rate, mean and 95th-percentile sim time, mean recoveries per target × scenario.
-fn summary_table(
-    records: &[EpisodeRecord],
-    targets: &[Target],
-    scenarios: &[(String, policyc_sim::Scenario)],
-) -> String {
-    let mut out = format!(
-        "{:<8} {:<22} {:>8} {:>8} {:>10} {:>10} {:>10}\n",
-        "target", "scenario", "episodes", "success", "mean time", "p95 time", "recoveries"
-    );
-    for &target in targets {
-        for (scenario, _) in scenarios {
-            let rows: Vec<&EpisodeRecord> =
-                records.iter().filter(|r| r.target == target.name() && &r.scenario == scenario).collect();
-            if rows.is_empty() {
-                continue;
-            }
-            let n = rows.len() as f64;
-            let successes = rows.iter().filter(|r| r.success).count() as f64;
-            let mut times: Vec<f64> = rows.iter().map(|r| r.sim_time).collect();
-            times.sort_by(f64::total_cmp);
-            let mean = times.iter().sum::<f64>() / n;
-            // Nearest-rank percentile.
-            let p95 = times[((0.95 * n).ceil() as usize).clamp(1, times.len()) - 1];
-            let recoveries = rows.iter().map(|r| r.recoveries as f64).sum::<f64>() / n;
-            out += &format!(
-                "{:<8} {:<22} {:>8} {:>7.0}% {:>9.1}s {:>9.1}s {:>10.2}\n",
-                target.name(),
-                scenario,
-                rows.len(),
-                100.0 * successes / n,
-                mean,
-                p95,
-                recoveries
-            );
-        }
-    }
-    out
+    let evaluation = Evaluation::of(&records);
+    write_output(None, &render::table(&evaluation))?;
+    Ok(super::report::check_required_success(args.require_success.as_ref(), &evaluation))
 }
