@@ -4,6 +4,10 @@
 //! real time on one core. Criterion times whole episodes; the factor (simulated seconds per
 //! wall-clock second) is printed before the measurements.
 //!
+//! A second group runs the same task in the `nominal` scenario with seeded variation on (the
+//! base's body, perception misses and noise, varied set-ups): the BT on one core, seeds 1..=8
+//! per iteration. Its goal is at least 2,000× real time.
+//!
 //! `cargo bench -p policyc-sim --bench realtime`
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -27,7 +31,11 @@ fn compile(file: &str) -> (Model, Bt) {
 }
 
 fn episode(lab: &Arc<Lab>, model: &Model, policy: &Policy<'_>, scenario: &Scenario) -> RunSummary {
-    let mut world = SimWorld::new(Arc::clone(lab), scenario, 1).expect("world");
+    episode_with_seed(lab, model, policy, scenario, 1)
+}
+
+fn episode_with_seed(lab: &Arc<Lab>, model: &Model, policy: &Policy<'_>, scenario: &Scenario, seed: u64) -> RunSummary {
+    let mut world = SimWorld::new(Arc::clone(lab), scenario, seed).expect("world");
     world.bind(model).expect("bound");
     let config = RunConfig { max_ticks: 50_000, ..RunConfig::default() };
     let summary = run(policy, model, &mut world, &config, &mut NoTrace).expect("runs");
@@ -71,5 +79,31 @@ fn realtime(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, realtime);
+/// Seeds 1..=8 of the nominal scenario with variation on; returns the simulated seconds.
+fn varied_episodes(lab: &Arc<Lab>, model: &Model, policy: &Policy<'_>, scenario: &Scenario) -> f64 {
+    (1..=8).map(|seed| episode_with_seed(lab, model, policy, scenario, seed).time).sum()
+}
+
+fn realtime_with_body_and_noise(c: &mut Criterion) {
+    let lab = Lab::default_lab().expect("lab");
+    let (model, bt) = compile("five_cubes_recharge.pol");
+    let scenario = Scenario::named("nominal").expect("scenario");
+    assert!(scenario.randomize, "variation on");
+    let policy = Policy::Bt(&bt);
+    let started = Instant::now();
+    let sim_time = varied_episodes(&lab, &model, &policy, &scenario);
+    let wall = started.elapsed().as_secs_f64();
+    eprintln!(
+        "five_cubes_recharge bt nominal, body and noise on, seeds 1..=8: {:.1} s simulated per episode, {:.2} ms wall per episode, real-time factor {:.0}x",
+        sim_time / 8.0,
+        wall * 1000.0 / 8.0,
+        sim_time / wall
+    );
+    let mut group = c.benchmark_group("five_cubes_recharge_nominal_varied");
+    group.sample_size(20);
+    group.bench_function("bt_8_seeds", |b| b.iter(|| black_box(varied_episodes(&lab, &model, &policy, &scenario))));
+    group.finish();
+}
+
+criterion_group!(benches, realtime, realtime_with_body_and_noise);
 criterion_main!(benches);

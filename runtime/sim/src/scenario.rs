@@ -5,6 +5,14 @@
 //! `[[disturbance]]` tables, each with a `kind`; unknown kinds and keys are errors with
 //! their line. Names of cubes and tables are checked against the world when the run starts
 //! ([`crate::SimWorld::new`]), so the same file works in any world that has them.
+//!
+//! Seeded variation: unless a scenario says `randomize = false`, each episode draws from its
+//! seed the cubes' poses on their tables, the robot's start, every disturbance's timing and
+//! parameters around the values written here, perception misses and range noise, and small
+//! arrival-pose noise (see [`crate::SimWorld::new`]). `randomize = false` is the paper's fixed
+//! set-up: exactly these values, every seed. A file may start from a named scenario with
+//! `extends = "battery-drain"` (its disturbances first, then the file's), so
+//! `extends = "battery-drain"` + `randomize = false` is that scenario's fixed episode.
 
 use crate::spec::FileError;
 use serde::Deserialize;
@@ -23,6 +31,7 @@ pub const NAMED_SCENARIOS: &[&str] = &[
     "cube-dropped",
     "emergency",
     "random-faults",
+    "person-crossing",
 ];
 
 /// One thing that goes wrong.
@@ -46,6 +55,11 @@ pub enum Disturbance {
     /// The emergency stop is pressed at `at` and released `duration` seconds later:
     /// `Safe` is false in between until the robot has shut down.
     Emergency { at: f64, duration: f64 },
+    /// A person-sized body (a square of side `size`) walks at `speed` through the room from
+    /// `at` seconds on, along `path` (floor points; empty: a seeded path across the room),
+    /// and leaves at its end. It stops while the robot is in its way; the planner treats it
+    /// as an obstacle and re-plans around it.
+    Person { at: f64, speed: f64, size: f64, path: Vec<[f64; 2]> },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -78,6 +92,9 @@ pub struct Scenario {
     /// The file it came from (or `scenario NAME`), for messages.
     pub origin: String,
     pub disturbances: Vec<DisturbanceEntry>,
+    /// Draw the set-up and the disturbances' parameters from the seed (the default); `false`
+    /// is the fixed episode, the same for every seed.
+    pub randomize: bool,
 }
 
 #[derive(Deserialize)]
@@ -85,6 +102,8 @@ pub struct Scenario {
 struct RawScenario {
     name: Option<String>,
     description: Option<String>,
+    randomize: Option<bool>,
+    extends: Option<Spanned<String>>,
     #[serde(default)]
     disturbance: Vec<Spanned<RawDisturbance>>,
 }
@@ -123,6 +142,13 @@ enum RawDisturbance {
         at: f64,
         duration: Option<f64>,
     },
+    Person {
+        at: Option<f64>,
+        speed: Option<f64>,
+        size: Option<f64>,
+        #[serde(default)]
+        path: Vec<[f64; 2]>,
+    },
 }
 
 impl Scenario {
@@ -132,7 +158,14 @@ impl Scenario {
             name: "nominal".to_string(),
             origin: "scenario nominal".to_string(),
             disturbances: Vec::new(),
+            randomize: true,
         }
+    }
+
+    /// The same scenario without seeded variation: the paper's fixed episode.
+    pub fn fixed(mut self) -> Scenario {
+        self.randomize = false;
+        self
     }
 
     /// A built-in scenario (see [`NAMED_SCENARIOS`]).
@@ -146,7 +179,7 @@ impl Scenario {
                 to: "fetch_table2".to_string(),
                 when: MoveWhen::AfterRestingAt { surface: "delivery".to_string(), seconds: 3.0 },
             }],
-            "nav-blocked" => vec![BlockTarget { nth_move: 1, delay: 1.0, duration: 8.0, size: 0.5 }],
+            "nav-blocked" => vec![BlockTarget { nth_move: 1, delay: 1.0, duration: 14.0, size: 0.5 }],
             "grasp-failure" => vec![GraspSlip { nth: Some(1), probability: None }],
             "cube-dropped" => vec![DropCube { after_carrying: 1.0, nth: Some(1), probability: None }],
             "emergency" => vec![Emergency { at: 6.0, duration: 8.0 }],
@@ -154,6 +187,7 @@ impl Scenario {
                 GraspSlip { nth: None, probability: Some(0.2) },
                 DropCube { after_carrying: 1.0, nth: None, probability: Some(0.15) },
             ],
+            "person-crossing" => vec![Person { at: 2.0, speed: 0.8, size: 0.5, path: Vec::new() }],
             _ => return None,
         };
         Some(Scenario {
@@ -163,6 +197,7 @@ impl Scenario {
                 .into_iter()
                 .map(|disturbance| DisturbanceEntry { disturbance, line: None })
                 .collect(),
+            randomize: true,
         })
     }
 
@@ -172,6 +207,19 @@ impl Scenario {
             toml::from_str(source).map_err(|e| FileError::from_toml(origin, source, &e))?;
         let _ = raw.description;
         let mut disturbances = Vec::new();
+        if let Some(base) = raw.extends {
+            let line = crate::spec::line_of(source, base.span().start);
+            let name = base.into_inner();
+            let named = Scenario::named(&name).ok_or_else(|| FileError {
+                origin: origin.to_string(),
+                line: Some(line),
+                message: format!(
+                    "`extends` = \"{name}\" is not a named scenario; the named scenarios are {}",
+                    NAMED_SCENARIOS.join(", ")
+                ),
+            })?;
+            disturbances.extend(named.disturbances);
+        }
         for spanned in raw.disturbance {
             let offset = spanned.span().start;
             let line = crate::spec::line_of(source, offset);
@@ -183,6 +231,7 @@ impl Scenario {
             name: raw.name.unwrap_or_else(|| origin.to_string()),
             origin: origin.to_string(),
             disturbances,
+            randomize: raw.randomize.unwrap_or(true),
         })
     }
 }
@@ -271,5 +320,19 @@ fn lower(raw: RawDisturbance) -> Result<Disturbance, String> {
             at: check_time(at, "at")?,
             duration: check_time(duration.unwrap_or(8.0), "duration")?,
         },
+        RawDisturbance::Person { at, speed, size, path } => {
+            let speed = speed.unwrap_or(0.8);
+            if !(speed > 0.0 && speed <= 3.0) {
+                return Err(format!("`speed` = {speed} must be between 0 and 3 m/s"));
+            }
+            let size = size.unwrap_or(0.5);
+            if !(size > 0.05 && size < 2.0) {
+                return Err(format!("`size` = {size} must be between 0.05 and 2 m"));
+            }
+            if path.iter().flatten().any(|v| !v.is_finite()) {
+                return Err("`path` points must be finite [x, y] pairs".to_string());
+            }
+            Disturbance::Person { at: check_time(at.unwrap_or(0.0), "at")?, speed, size, path }
+        }
     })
 }

@@ -85,6 +85,11 @@ fn early(reason: Result<(), String>) -> Option<String> {
 
 /// Drive to where the robot works at the target (a table's or station's working side; for
 /// a cube, the side of the table it lies on, facing it), around obstacles.
+///
+/// It always ends: a goal that something occupies is waited for with bounded patience
+/// ([`GOAL_PATIENCE`], re-trying every [`RETRY_SECONDS`], as Nav2's wait recovery does) before
+/// it fails with "path blocked: the goal stayed occupied"; a drive that makes no progress for
+/// [`STALL_SECONDS`] (the body is stuck, the path leads nowhere) fails with "stalled".
 #[derive(Debug)]
 pub struct MoveTo {
     run: Run,
@@ -93,20 +98,79 @@ pub struct MoveTo {
     /// A target cube still falling (just dropped): wait until this time for it to land
     /// before planning, rather than fail because it lies nowhere yet.
     landing: Option<(ObjectRef, f64)>,
+    /// The target, for re-planning after a wait.
+    target: Option<ObjectRef>,
+    /// Waiting for an occupied goal to clear: give up at the first time, try again at the second.
+    waiting: Option<(f64, f64)>,
+    /// The last pose that counted as progress, and when.
+    progress: (Pose2, f64),
 }
 
 /// Seconds a MoveTo waits for a falling target cube to land (a drop takes well under one).
 const LANDING_WAIT: f64 = 3.0;
+/// Seconds a MoveTo waits for an occupied goal to clear before it fails.
+pub const GOAL_PATIENCE: f64 = 10.0;
+/// While waiting, the goal is checked again this often.
+pub const RETRY_SECONDS: f64 = 0.5;
+/// A powered drive that moves less than [`PROGRESS_DISTANCE`] (and turns less than
+/// [`PROGRESS_YAW`]) for this long has stalled.
+pub const STALL_SECONDS: f64 = 5.0;
+pub const PROGRESS_DISTANCE: f64 = 0.05;
+pub const PROGRESS_YAW: f64 = 0.1;
+
+/// The planner's reason for a goal something stands on (`nav::NavGrid::plan`).
+fn goal_occupied(reason: &str) -> bool {
+    reason.contains("goal is occupied")
+}
 
 impl MoveTo {
     fn new(label: &'static str, profile: NavProfile) -> Self {
-        MoveTo { run: Run { label, reason: None }, profile, failed: None, landing: None }
+        MoveTo {
+            run: Run { label, reason: None },
+            profile,
+            failed: None,
+            landing: None,
+            target: None,
+            waiting: None,
+            progress: (Pose2::new(0.0, 0.0, 0.0), 0.0),
+        }
     }
 
-    fn begin(&self, world: &mut SimWorld, target: ObjectRef) -> Result<(), String> {
+    /// Plan and start driving; `first` counts the start for `block-target` disturbances.
+    fn begin(&self, world: &mut SimWorld, target: ObjectRef, first: bool) -> Result<(), String> {
         let goal = world.target_pose(target)?;
-        world.note_move_start(goal);
+        if first {
+            world.note_move_start(goal);
+        }
         world.begin_navigation(goal, self.profile)
+    }
+
+    /// An occupied goal: wait for it (until the patience runs out); anything else fails.
+    fn blocked(&mut self, world: &mut SimWorld, reason: String) -> Status {
+        world.stop_base();
+        let now = world_time(world);
+        if goal_occupied(&reason) {
+            let give_up = match self.waiting {
+                Some((give_up, _)) => give_up,
+                None => {
+                    world.record(
+                        EventKind::Note,
+                        format!("{}: the goal is occupied; waiting up to {GOAL_PATIENCE} s", self.run.label),
+                    );
+                    now + GOAL_PATIENCE
+                }
+            };
+            if now < give_up - 1e-9 {
+                self.waiting = Some((give_up, now + RETRY_SECONDS));
+                return Status::Running;
+            }
+            self.waiting = None;
+            return self
+                .run
+                .fail(world, format!("path blocked: the goal stayed occupied for {GOAL_PATIENCE} s"));
+        }
+        self.waiting = None;
+        self.run.fail(world, reason)
     }
 }
 
@@ -114,8 +178,12 @@ impl Skill<SimWorld> for MoveTo {
     fn start(&mut self, world: &mut SimWorld, args: &[EntityId]) {
         self.run.started(world, args);
         self.landing = None;
+        self.waiting = None;
+        self.target = None;
+        self.progress = (world.robot_pose(), world.time());
         self.failed = early((|| {
             let target = world.arg(args, 0)?;
+            self.target = Some(target);
             if let ObjectRef::Cube(c) = target {
                 if world.held_cube() != Some(c)
                     && !world.cube_resting(c)
@@ -125,40 +193,66 @@ impl Skill<SimWorld> for MoveTo {
                     return Ok(());
                 }
             }
-            self.begin(world, target)
+            self.begin(world, target, true)
         })());
     }
 
     fn poll(&mut self, world: &mut SimWorld) -> Status {
         if let Some(reason) = self.failed.take() {
-            return self.run.fail(world, reason);
+            // Planning failed at the start: an occupied goal is waited for, the rest fails.
+            return self.blocked(world, reason);
         }
+        let now = world.time();
         if let Some((target, deadline)) = self.landing {
             let landed = world.target_pose(target).is_ok();
-            if !landed && world.time() < deadline {
+            if !landed && now < deadline {
                 return Status::Running;
             }
             self.landing = None;
-            if let Err(reason) = self.begin(world, target) {
-                world.stop_base();
-                return self.run.fail(world, reason);
+            self.progress = (world.robot_pose(), now);
+            if let Err(reason) = self.begin(world, target, true) {
+                return self.blocked(world, reason);
             }
         }
+        if let Some((_, retry_at)) = self.waiting {
+            if now < retry_at - 1e-9 {
+                return Status::Running;
+            }
+            let Some(target) = self.target else { return self.run.fail(world, "no target") };
+            self.progress = (world.robot_pose(), now);
+            if let Err(reason) = self.begin(world, target, false) {
+                return self.blocked(world, reason);
+            }
+            self.waiting = None;
+            world.record(EventKind::Note, format!("{}: the goal is free again", self.run.label));
+        }
         match world.navigation() {
-            NavStatus::Moving => Status::Running,
+            NavStatus::Moving => {
+                let pose = world.robot_pose();
+                let (mark, since) = self.progress;
+                let moved = (pose.position() - mark.position()).norm() >= PROGRESS_DISTANCE
+                    || crate::geometry::wrap_angle(pose.yaw - mark.yaw).abs() >= PROGRESS_YAW;
+                if moved || !world.base_powered() {
+                    // Progress, or a robot that may not move (shut down): the clock restarts.
+                    self.progress = (pose, now);
+                } else if now - since >= STALL_SECONDS - 1e-9 {
+                    world.stop_base();
+                    let contact = if world.base_in_contact() { " (the base is in contact)" } else { "" };
+                    return self.run.fail(world, format!("stalled: no progress for {STALL_SECONDS} s{contact}"));
+                }
+                Status::Running
+            }
             NavStatus::Arrived => {
                 world.stop_base();
                 self.run.succeed(world)
             }
-            NavStatus::Failed(reason) => {
-                world.stop_base();
-                self.run.fail(world, reason)
-            }
+            NavStatus::Failed(reason) => self.blocked(world, reason),
         }
     }
 
     fn cancel(&mut self, world: &mut SimWorld) {
         self.landing = None;
+        self.waiting = None;
         world.stop_base();
         self.run.cancelled(world);
     }

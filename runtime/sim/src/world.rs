@@ -3,14 +3,28 @@
 //! disturbances, and the binding of the policy's entities to objects by name.
 //!
 //! Time advances in ticks of [`TICK`] seconds; a tick is [`SUBSTEPS`] physics steps. The
-//! robot is kinematic: its base follows planned paths and its arm interpolates between
-//! configurations, so neither is part of the contact solver. Cubes are dynamic bodies that
-//! sleep while they rest; while every cube sleeps the physics step is skipped (nothing can
-//! move), which is what makes runs fast. A held cube is kinematic and rides in the gripper.
+//! robot's base is a body: a kinematic cylinder ([`BASE_RADIUS`]) that the base controller
+//! drives along planned paths. It pushes the dynamic cubes it drives into (the contact solver
+//! moves them), and it cannot pass through walls, tables, stations or obstacles: a motion that
+//! would is cut at the contact ([`SimWorld::base_in_contact`]), and a navigation that makes no
+//! progress stalls (see `skills::MoveTo`). The arm interpolates between configurations and is
+//! not part of the solver (grasping is abstracted as attachment, as in the paper's set-up).
+//! Cubes are dynamic bodies that sleep while they rest; while every cube sleeps and the base
+//! is not near a cube on the floor the physics step is skipped (nothing can move), which is
+//! what makes runs fast. A held cube is kinematic and rides in the gripper.
+//!
+//! Seeded variation (a scenario's `randomize`, on by default): the episode's one generator
+//! (SplitMix64, seeded with the salted episode seed) first draws the set-up — each cube's pose
+//! on its table (uniform over the top minus [`TABLE_MARGIN`], within the arm's reach, random
+//! yaw), the robot's start (free floor from which every table and station is reachable), each
+//! disturbance's timing and parameters around the scenario's values — and then, during the
+//! run, perception misses ([`PERCEPTION_MISS`] per look and cube) and range noise
+//! ([`RANGE_NOISE`]), the base's arrival-pose noise ([`ARRIVAL_NOISE`]) and the scenario's
+//! own random draws. With `randomize = false` none of these draws happen: the fixed episode.
 
 use crate::geometry::{Footprint, Point, Pose2};
 use crate::lab::Lab;
-use crate::nav::{NavProfile, TemporaryObstacle, MOVE_PROFILE};
+use crate::nav::{NavProfile, TemporaryObstacle, CELL, MOVE_PROFILE, ROBOT_RADIUS};
 use crate::record::{EventKind, LiveStatus, Recorder, RunStats};
 use crate::scenario::{BatteryWhen, Disturbance, MoveWhen, Scenario, ScenarioError};
 use crate::skills;
@@ -48,6 +62,21 @@ pub const CAMERA_HFOV_DEG: f64 = 70.0;
 pub const CAMERA_VFOV_DEG: f64 = 55.0;
 pub const CAMERA_PITCH_DEG: f64 = -35.0;
 pub const CAMERA_RANGE: f64 = 3.5;
+
+/// The base's body: a cylinder of this radius (m) and height, standing on the floor. The
+/// planner keeps [`ROBOT_RADIUS`] (a margin more) from everything fixed.
+pub const BASE_RADIUS: f64 = 0.38;
+pub const BASE_HEIGHT: f64 = 0.35;
+
+/// Seeded variation: cubes keep this far (m) from their table's edges.
+pub const TABLE_MARGIN: f64 = 0.08;
+/// Seeded variation: the camera misses a marker in view with this probability per look.
+pub const PERCEPTION_MISS: f64 = 0.1;
+/// Seeded variation: the camera's detection range varies by up to this much (m) per look.
+pub const RANGE_NOISE: f64 = 0.3;
+/// Seeded variation: the base stops up to this far (m, and a fifth of it in rad) from its
+/// goal pose — well inside `RobotAt`'s tolerance.
+pub const ARRIVAL_NOISE: f64 = 0.015;
 
 /// A cube rests when it moves slower than this (m/s, rad/s).
 const REST_LINEAR: f32 = 0.05;
@@ -160,6 +189,23 @@ struct CubeBody {
     resting_since: Option<(usize, f64)>,
 }
 
+/// A `person` disturbance: a person-sized body walking a path through the room.
+#[derive(Debug)]
+struct Person {
+    footprint: Footprint,
+    collider: Option<ColliderHandle>,
+    path: Vec<Point>,
+    next: usize,
+    speed: f64,
+    start_at: f64,
+    /// Since when it has waited for the robot to get out of its way.
+    waiting_since: Option<f64>,
+    gone: bool,
+}
+
+/// A person gives up waiting for the robot after this long and leaves the room.
+const PERSON_PATIENCE: f64 = 4.0;
+
 #[derive(Debug)]
 struct ObstacleBody {
     footprint: Footprint,
@@ -220,6 +266,16 @@ pub struct SimWorld {
     obstacles: Vec<ObstacleBody>,
     pending_obstacles: Vec<PendingObstacle>,
     obstacle_version: u64,
+    persons: Vec<Person>,
+    /// Cubes lying still on the floor (index, centre): obstacles for the planner.
+    floor_cubes: Vec<(usize, Point)>,
+    /// Walls, tables and stations: what the base's body cannot drive into.
+    fixed: Vec<Footprint>,
+    base_body: RigidBodyHandle,
+    base_collider: ColliderHandle,
+    /// The last motion of the base was cut short by a contact.
+    base_contact: bool,
+    randomize: bool,
     disturbances: Vec<ActiveDisturbance>,
     rng: SplitMix64,
     emergency_until: Option<f64>,
@@ -295,6 +351,42 @@ impl SimWorld {
         }
 
         let spec = &lab.spec;
+        // Salted so the simulator's draws differ from a symbolic world's with the same seed.
+        let mut rng = SplitMix64::new(seed ^ SEED_SALT);
+        let randomize = scenario.randomize;
+        // The set-up draws come first, in a fixed order: cubes, robot, disturbances.
+        let cube_poses: Vec<(Point, f64)> = if randomize {
+            draw_cube_poses(&lab, &mut rng)
+        } else {
+            spec.cubes.iter().map(|c| (c.position, c.yaw)).collect()
+        };
+        let robot_start = if randomize {
+            draw_free_pose(&lab, &cube_poses, &mut rng).unwrap_or(spec.robot_start)
+        } else {
+            spec.robot_start
+        };
+        let disturbances: Vec<Disturbance> = scenario
+            .disturbances
+            .iter()
+            .map(|e| if randomize { vary(&e.disturbance, &mut rng) } else { e.disturbance.clone() })
+            .collect();
+        let mut persons = Vec::new();
+        for d in &disturbances {
+            if let Disturbance::Person { at, speed, size, path } = d {
+                let path = person_path(&lab, path, &cube_poses, randomize, &mut rng);
+                let Some(&first) = path.first() else { continue };
+                persons.push(Person {
+                    footprint: Footprint::new(first, Point::new(*size, *size), 0.0),
+                    collider: None,
+                    path,
+                    next: 1,
+                    speed: *speed,
+                    start_at: *at,
+                    waiting_since: None,
+                    gone: false,
+                });
+            }
+        }
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = (TICK / SUBSTEPS as f64) as f32;
@@ -318,17 +410,37 @@ impl SimWorld {
         for surface in &spec.surfaces {
             physics.colliders.insert(fixed_box(&surface.footprint, surface.height));
         }
+        let fixed: Vec<Footprint> = spec
+            .room_walls()
+            .into_iter()
+            .chain(spec.walls.iter().map(|w| w.footprint))
+            .chain(spec.surfaces.iter().map(|s| s.footprint))
+            .collect();
+        let base_body = physics.bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(yaw_pose(
+            robot_start.x,
+            robot_start.y,
+            BASE_HEIGHT / 2.0 + 0.01,
+            robot_start.yaw,
+        )));
+        // Rapier's cylinders stand along y; turned a quarter about x they stand on the floor.
+        let base_collider = physics.colliders.insert_with_parent(
+            ColliderBuilder::cylinder((BASE_HEIGHT / 2.0) as f32, BASE_RADIUS as f32)
+                .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+                .friction(0.6),
+            base_body,
+            &mut physics.bodies,
+        );
         let mut cubes = Vec::new();
-        for cube in &spec.cubes {
+        for (cube, &(position, yaw)) in spec.cubes.iter().zip(&cube_poses) {
             let top = spec
                 .surfaces
                 .iter()
-                .find(|s| s.footprint.contains(cube.position, cube.size / 2.0))
+                .find(|s| s.footprint.contains(position, cube.size / 2.0))
                 .map_or(0.0, |s| s.height);
             // Placed exactly at rest on the surface, so they start asleep and cost nothing.
             let body = physics.bodies.insert(
                 RigidBodyBuilder::dynamic()
-                    .pose(yaw_pose(cube.position.x, cube.position.y, top + cube.size / 2.0, cube.yaw))
+                    .pose(yaw_pose(position.x, position.y, top + cube.size / 2.0, yaw))
                     .sleeping(true),
             );
             let half = (cube.size / 2.0) as f32;
@@ -341,7 +453,7 @@ impl SimWorld {
         }
 
         let robot = Robot {
-            pose: spec.robot_start,
+            pose: robot_start,
             arm: Arm {
                 from: ArmConfig::Tucked.gripper(),
                 target: ArmConfig::Tucked,
@@ -370,13 +482,18 @@ impl SimWorld {
             obstacles: Vec::new(),
             pending_obstacles: Vec::new(),
             obstacle_version: 0,
-            disturbances: scenario
-                .disturbances
-                .iter()
-                .map(|e| ActiveDisturbance { disturbance: e.disturbance.clone(), fired: false })
+            persons,
+            floor_cubes: Vec::new(),
+            fixed,
+            base_body,
+            base_collider,
+            base_contact: false,
+            randomize,
+            disturbances: disturbances
+                .into_iter()
+                .map(|disturbance| ActiveDisturbance { disturbance, fired: false })
                 .collect(),
-            // Salted so the simulator's draws differ from a symbolic world's with the same seed.
-            rng: SplitMix64::new(seed ^ SEED_SALT),
+            rng,
             emergency_until: None,
             bindings: Vec::new(),
             time: 0.0,
@@ -396,9 +513,9 @@ impl SimWorld {
         Ok(world)
     }
 
-    /// The default lab in the nominal scenario (tests, examples).
+    /// The default lab in the nominal scenario, fixed set-up (tests, examples).
     pub fn default_lab() -> Result<SimWorld, FileError> {
-        SimWorld::new(Lab::default_lab()?, &Scenario::nominal(), 0)
+        SimWorld::new(Lab::default_lab()?, &Scenario::nominal().fixed(), 0)
     }
 
     // ----- binding ---------------------------------------------------------------------
@@ -636,12 +753,7 @@ impl SimWorld {
 
     /// Can the arm reach the world point `p` from where the base stands?
     pub fn within_reach(&self, p: [f64; 3]) -> bool {
-        let s = self.shoulder_world();
-        let local = self.robot.pose.to_local(Point::new(p[0], p[1]));
-        let d = ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2) + (p[2] - s[2]).powi(2)).sqrt();
-        let in_front =
-            local.x > SHOULDER[0] - 0.05 && local.y.abs() <= (local.x - SHOULDER[0] + 0.05) * 1.8 + 0.1;
-        d <= REACH && in_front && p[2] >= 0.0 && p[2] <= 1.4
+        reach_from(&self.robot.pose, p)
     }
 
     /// A world point in the base frame, for an arm target.
@@ -996,11 +1108,19 @@ impl SimWorld {
             if self.cubes[c].found || self.robot.held == Some(c) {
                 continue;
             }
+            // Perception noise: both draws happen for every candidate, seen or not, so the
+            // stream does not depend on the geometry's borderline cases.
+            let (missed, max_range) = if self.randomize {
+                let missed = self.rng.next_f64() < PERCEPTION_MISS;
+                (missed, CAMERA_RANGE + uniform(&mut self.rng, -RANGE_NOISE, RANGE_NOISE))
+            } else {
+                (false, CAMERA_RANGE)
+            };
             let p = self.cube_position(c);
             let v = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
             let range = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let flat = (v[0] * v[0] + v[1] * v[1]).sqrt();
-            if !(1e-6..=CAMERA_RANGE).contains(&range) {
+            if missed || !(1e-6..=max_range).contains(&range) {
                 continue;
             }
             let bearing = crate::geometry::wrap_angle(v[1].atan2(v[0]) - heading);
@@ -1012,7 +1132,7 @@ impl SimWorld {
             }
             let dir = v3(v[0] / range, v[1] / range, v[2] / range);
             let ray = Ray::new(v3(cam[0], cam[1], cam[2]), dir);
-            let mut filter = QueryFilter::default();
+            let mut filter = QueryFilter::default().exclude_collider(self.base_collider);
             if let Some(h) = self.robot.held {
                 filter = filter.exclude_rigid_body(self.cubes[h].body);
             }
@@ -1029,8 +1149,62 @@ impl SimWorld {
         seen
     }
 
+    /// What the planner must keep clear of besides the fixed bodies: obstacles, people in
+    /// the room and cubes lying on the floor.
     pub(crate) fn temporary_obstacles(&self) -> Vec<TemporaryObstacle> {
-        self.obstacles.iter().map(|o| TemporaryObstacle { footprint: o.footprint }).collect()
+        let mut out: Vec<TemporaryObstacle> = self.blocking_obstacles();
+        for &(c, p) in &self.floor_cubes {
+            let size = self.cubes[c].size + 0.04;
+            out.push(TemporaryObstacle { footprint: Footprint::new(p, Point::new(size, size), 0.0) });
+        }
+        out
+    }
+
+    /// Temporary things the base's body cannot push: obstacles and people.
+    fn blocking_obstacles(&self) -> Vec<TemporaryObstacle> {
+        self.obstacles
+            .iter()
+            .map(|o| TemporaryObstacle { footprint: o.footprint })
+            .chain(
+                self.persons
+                    .iter()
+                    .filter(|p| p.collider.is_some())
+                    .map(|p| TemporaryObstacle { footprint: p.footprint }),
+            )
+            .collect()
+    }
+
+    /// Did the base's last motion end at a contact with a wall, table, station, obstacle or
+    /// person (it drove as far as its body allows)?
+    pub fn base_in_contact(&self) -> bool {
+        self.base_contact
+    }
+
+    /// Where the people of a `person` disturbance stand now (for plots and tests).
+    pub fn person_positions(&self) -> Vec<Point> {
+        self.persons.iter().filter(|p| p.collider.is_some()).map(|p| p.footprint.center).collect()
+    }
+
+    /// Can the base move this tick (battery left, not shut down for an emergency)?
+    pub(crate) fn base_powered(&self) -> bool {
+        self.powered()
+    }
+
+    /// Put cube `c` down on the floor at `(x, y)` (as a person would): for tests and tools
+    /// that set up a situation. Not while the robot holds it; returns whether it happened.
+    pub fn put_cube_on_floor(&mut self, c: usize, x: f64, y: f64) -> bool {
+        if c >= self.cubes.len() || self.robot.held == Some(c) {
+            return false;
+        }
+        let size = self.cubes[c].size;
+        let body = &mut self.physics.bodies[self.cubes[c].body];
+        body.set_position(yaw_pose(x, y, size / 2.0 + 0.001, 0.0), true);
+        body.set_linvel(Vector::ZERO, true);
+        body.set_angvel(Vector::ZERO, true);
+        body.wake_up(true);
+        self.cubes[c].resting_since = None;
+        self.queries_stale = true;
+        true
     }
 
     pub(crate) fn cube_name(&self, c: usize) -> &str {
@@ -1049,6 +1223,7 @@ impl SimWorld {
         }
         let powered = self.powered();
         let mut driven = 0.0;
+        let before = self.robot.pose;
         if powered {
             driven = self.drive_base();
             let arm = &mut self.robot.arm;
@@ -1080,18 +1255,36 @@ impl SimWorld {
             self.update_held_cube();
         }
 
-        // Physics only while some cube is awake: a sleeping scene cannot change.
+        // Physics only while some cube is awake or the base drives near a cube on the floor:
+        // a sleeping scene the base cannot touch cannot change.
+        let after = self.robot.pose;
+        let moved = before.x != after.x || before.y != after.y || before.yaw != after.yaw;
         let awake = self
             .cubes
             .iter()
             .enumerate()
             .any(|(i, c)| self.robot.held != Some(i) && !self.physics.bodies[c.body].is_sleeping());
-        if awake {
-            for _ in 0..SUBSTEPS {
+        if awake || (moved && self.base_near_low_cube(before, after)) {
+            for k in 1..=SUBSTEPS {
+                // The kinematic base sweeps the tick's motion, so the solver pushes what it meets.
+                let t = k as f64 / SUBSTEPS as f64;
+                let yaw = before.yaw + crate::geometry::wrap_angle(after.yaw - before.yaw) * t;
+                let pose = yaw_pose(
+                    before.x + (after.x - before.x) * t,
+                    before.y + (after.y - before.y) * t,
+                    BASE_HEIGHT / 2.0 + 0.01,
+                    yaw,
+                );
+                self.physics.bodies[self.base_body].set_next_kinematic_position(pose);
                 self.physics.step();
             }
             self.stats.physics_steps += SUBSTEPS as u64;
             self.queries_stale = false;
+        } else if moved {
+            // Nothing to touch: the body jumps with the pose (scene queries refresh first).
+            let pose = yaw_pose(after.x, after.y, BASE_HEIGHT / 2.0 + 0.01, after.yaw);
+            self.physics.bodies[self.base_body].set_position(pose, false);
+            self.queries_stale = true;
         }
         self.track_resting();
         self.apply_resting_disturbances();
@@ -1102,8 +1295,10 @@ impl SimWorld {
 
     /// Move the base along its path for one tick; returns the distance driven.
     fn drive_base(&mut self) -> f64 {
+        self.base_contact = false;
         let version = self.obstacle_version;
         let obstacles = self.temporary_obstacles();
+        let blocking = self.blocking_obstacles();
         let Base::Driving(drive) = &mut self.robot.base else { return 0.0 };
 
         // A new obstacle: check the rest of the path, replan around it, or give up.
@@ -1149,16 +1344,35 @@ impl SimWorld {
                 budget = 0.0;
             }
         }
+        // The body stops where it would touch a wall, table, station, obstacle or person.
+        let (reached, contact) = body_motion(&self.fixed, &blocking, start, position);
+        if contact {
+            position = reached;
+            self.base_contact = true;
+            // Touched something temporary: check the path against it again next tick.
+            drive.checked_version = drive.checked_version.wrapping_sub(1);
+        }
         // Omnidirectional: the base turns towards the goal heading while it drives.
         let yaw_error = crate::geometry::wrap_angle(drive.goal.yaw - self.robot.pose.yaw);
         let max_turn = drive.profile.yaw_rate * TICK;
         let yaw = self.robot.pose.yaw + yaw_error.clamp(-max_turn, max_turn);
         let goal = drive.goal;
         self.robot.pose = Pose2::new(position.x, position.y, yaw);
-        if drive.next >= drive.waypoints.len() && self.robot.pose.is_near(&goal, ARRIVE_POSITION, ARRIVE_YAW)
+        if !contact
+            && drive.next >= drive.waypoints.len()
+            && self.robot.pose.is_near(&goal, ARRIVE_POSITION, ARRIVE_YAW)
         {
-            self.robot.pose = Pose2::new(goal.x, goal.y, goal.yaw);
             self.robot.base = Base::Arrived;
+            self.robot.pose = if self.randomize {
+                // Seeded arrival noise: the controller stops a little off the goal pose.
+                let dx = uniform(&mut self.rng, -ARRIVAL_NOISE, ARRIVAL_NOISE);
+                let dy = uniform(&mut self.rng, -ARRIVAL_NOISE, ARRIVAL_NOISE);
+                let dyaw = uniform(&mut self.rng, -ARRIVAL_NOISE, ARRIVAL_NOISE) / 5.0;
+                Pose2::new(goal.x + dx, goal.y + dy, goal.yaw + dyaw)
+            } else {
+                Pose2::new(goal.x, goal.y, goal.yaw)
+            };
+            position = self.robot.pose.position();
         }
         (position - start).norm()
     }
@@ -1183,10 +1397,106 @@ impl SimWorld {
                 (None, _) => self.cubes[c].resting_since = None,
             }
         }
+        // Cubes lying on the floor are obstacles for the planner: a change re-checks paths.
+        let floor: Vec<(usize, Point)> = (0..self.cubes.len())
+            .filter(|&c| self.cube_resting(c) && self.cube_on_floor(c) && self.surface_under_cube(c).is_none())
+            .map(|c| (c, self.cube_point(c)))
+            .collect();
+        let changed = floor.len() != self.floor_cubes.len()
+            || floor.iter().zip(&self.floor_cubes).any(|(a, b)| a.0 != b.0 || (a.1 - b.1).norm() > 0.03);
+        if changed {
+            self.floor_cubes = floor;
+            self.obstacle_version += 1;
+        }
+    }
+
+    /// Is a cube low enough for the base's body to touch within reach of its motion?
+    fn base_near_low_cube(&self, before: Pose2, after: Pose2) -> bool {
+        (0..self.cubes.len()).any(|c| {
+            let [x, y, z] = self.cube_position(c);
+            let reach = BASE_RADIUS + self.cubes[c].size + 0.1;
+            self.robot.held != Some(c)
+                && z < BASE_HEIGHT + self.cubes[c].size
+                && [before, after].iter().any(|p| (p.position() - Point::new(x, y)).norm() < reach)
+        })
+    }
+
+    /// People walk their paths: one appears when its time comes, walks at its speed, waits
+    /// while the robot's body is in its way (giving up after [`PERSON_PATIENCE`]) and leaves
+    /// the room at the end of its path. Each move is a new obstacle for the planner.
+    fn move_persons(&mut self) {
+        let time = self.time;
+        let robot = self.robot.pose.position();
+        for i in 0..self.persons.len() {
+            if self.persons[i].gone || time < self.persons[i].start_at - 1e-9 {
+                continue;
+            }
+            let footprint = self.persons[i].footprint;
+            let Some(collider) = self.persons[i].collider else {
+                let f = footprint;
+                let collider = self.physics.colliders.insert(
+                    ColliderBuilder::cuboid(f.half.x as f32, f.half.y as f32, 0.85)
+                        .position(yaw_pose(f.center.x, f.center.y, 0.85, f.yaw)),
+                );
+                self.persons[i].collider = Some(collider);
+                self.obstacle_version += 1;
+                self.queries_stale = true;
+                self.stats.disturbances += 1;
+                let text = format!("a person walks into the room at ({:.2}, {:.2})", f.center.x, f.center.y);
+                self.record(EventKind::Disturbance, text);
+                continue;
+            };
+            let person = &mut self.persons[i];
+            let mut budget = person.speed * TICK;
+            let mut position = footprint.center;
+            let mut next = person.next;
+            // Bounded by the number of path points.
+            while budget > 1e-12 && next < person.path.len() {
+                let target = person.path[next];
+                let to_go = (target - position).norm();
+                if to_go <= budget {
+                    position = target;
+                    budget -= to_go;
+                    next += 1;
+                } else {
+                    position += (target - position) * (budget / to_go);
+                    budget = 0.0;
+                }
+            }
+            let keep = BASE_RADIUS + footprint.half.x.max(footprint.half.y) * std::f64::consts::SQRT_2 + 0.05;
+            let closer = (position - robot).norm() < (footprint.center - robot).norm();
+            let leave = if (position - robot).norm() < keep && closer {
+                // The robot is in the way: wait, and give up after a while.
+                let since = *person.waiting_since.get_or_insert(time);
+                time - since >= PERSON_PATIENCE
+            } else {
+                person.waiting_since = None;
+                person.next = next;
+                person.footprint.center = position;
+                next >= person.path.len()
+            };
+            let moved = person.footprint.center != footprint.center;
+            if leave {
+                person.gone = true;
+                person.collider = None;
+                self.physics.remove_collider(collider);
+                self.record(EventKind::Note, "the person leaves the room".to_string());
+            } else if moved {
+                let c = position;
+                if let Some(body) = self.physics.colliders.get_mut(collider) {
+                    body.set_position(yaw_pose(c.x, c.y, 0.85, footprint.yaw));
+                }
+            }
+            if leave || moved {
+                self.obstacle_version += 1;
+                self.queries_stale = true;
+            }
+        }
     }
 
     fn apply_timed_disturbances(&mut self) {
         let time = self.time;
+        self.move_persons();
         // Obstacles: appear when due, leave when their time is up.
         let due: Vec<PendingObstacle> = {
             let (due, later): (Vec<_>, Vec<_>) =
@@ -1343,6 +1653,15 @@ impl SimWorld {
                 break;
             }
         }
+        if self.randomize {
+            // Seeded variation: where on the table the person puts it.
+            let others: Vec<Point> = (0..self.cubes.len()).filter(|&o| o != c).map(|o| self.cube_point(o)).collect();
+            let lab = Arc::clone(&self.lab);
+            if let Some(p) = draw_spot_on(&lab, target, size, &others, &mut self.rng) {
+                spot = p;
+            }
+        }
+        let s = &self.lab.spec.surfaces[target];
         let z = s.height + size / 2.0 + 0.002;
         let body = &mut self.physics.bodies[self.cubes[c].body];
         body.set_position(yaw_pose(spot.x, spot.y, z, 0.0), true);
@@ -1364,6 +1683,189 @@ impl SimWorld {
     /// The names of the conditions this world implements.
     pub const CONDITIONS: &'static [&'static str] =
         &["RobotAt", "InHand", "ObjectAt", "BatteryOk", "Found", "Docked", "ArmTucked", "Safe"];
+}
+
+/// How far the base's body gets from `start` towards `end` (sampled every 2 cm): it stops
+/// before the first point closer than [`BASE_RADIUS`] to a fixed body or blocking obstacle —
+/// unless that motion moves it out of a contact it already is in. Returns where it ends and
+/// whether a contact cut the motion.
+fn body_motion(fixed: &[Footprint], blocking: &[TemporaryObstacle], start: Point, end: Point) -> (Point, bool) {
+    let clearance = |p: Point| {
+        let walls = fixed.iter().map(|f| f.distance(p)).fold(f64::INFINITY, f64::min);
+        blocking.iter().map(|o| o.footprint.distance(p)).fold(walls, f64::min)
+    };
+    let steps = ((end - start).norm() / 0.02).ceil().max(1.0) as usize;
+    let mut last = start;
+    let mut last_clearance = clearance(start);
+    for i in 1..=steps {
+        let p = start + (end - start) * (i as f64 / steps as f64);
+        let c = clearance(p);
+        if c < BASE_RADIUS && c < last_clearance {
+            return (last, true);
+        }
+        last = p;
+        last_clearance = c;
+    }
+    (end, false)
+}
+
+/// Uniform in `[lo, hi)`.
+fn uniform(rng: &mut SplitMix64, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.next_f64()
+}
+
+/// Can an arm on a base at `pose` reach the world point `p`? (The one reach rule: Pick,
+/// Place and the seeded cube poses use it.)
+fn reach_from(pose: &Pose2, p: [f64; 3]) -> bool {
+    let shoulder = pose.to_world(Point::new(SHOULDER[0], SHOULDER[1]));
+    let local = pose.to_local(Point::new(p[0], p[1]));
+    let d = ((p[0] - shoulder.x).powi(2) + (p[1] - shoulder.y).powi(2) + (p[2] - SHOULDER[2]).powi(2)).sqrt();
+    let in_front =
+        local.x > SHOULDER[0] - 0.05 && local.y.abs() <= (local.x - SHOULDER[0] + 0.05) * 1.8 + 0.1;
+    d <= REACH && in_front && p[2] >= 0.0 && p[2] <= 1.4
+}
+
+/// A seeded spot for a cube of `size` on `surface`'s top: uniform over the top minus
+/// [`TABLE_MARGIN`], reachable from where the robot would stand to pick it, and clear of
+/// `others`. Bounded tries; `None` when none fits.
+fn draw_spot_on(lab: &Lab, surface: usize, size: f64, others: &[Point], rng: &mut SplitMix64) -> Option<Point> {
+    let s = &lab.spec.surfaces[surface];
+    let margin = TABLE_MARGIN.max(size);
+    let (hx, hy) = (s.footprint.half.x - margin, s.footprint.half.y - margin);
+    if hx < 0.0 || hy < 0.0 {
+        return None;
+    }
+    for _ in 0..24 {
+        let p = s.footprint.to_world(Point::new(uniform(rng, -hx, hx), uniform(rng, -hy, hy)));
+        let stand = lab.pose_facing_on_surface(surface, p);
+        // A little inside the reach, so arrival noise cannot put it out of reach.
+        let inner = [p.x + (p.x - stand.x).signum() * 0.03, p.y, s.height + size / 2.0];
+        let clear = others.iter().all(|o| (*o - p).norm() > size * 3.0);
+        if clear && reach_from(&stand, [p.x, p.y, s.height + size / 2.0]) && reach_from(&stand, inner) {
+            return Some(p);
+        }
+    }
+    None
+}
+
+/// Seeded cube poses: each cube that lies on a table at the start gets a spot on that table
+/// ([`draw_spot_on`]) and a random yaw; one without a fitting spot keeps its written pose.
+fn draw_cube_poses(lab: &Lab, rng: &mut SplitMix64) -> Vec<(Point, f64)> {
+    let spec = &lab.spec;
+    let mut placed: Vec<Point> = Vec::new();
+    let mut poses = Vec::with_capacity(spec.cubes.len());
+    for cube in &spec.cubes {
+        let surface = spec.surfaces.iter().position(|s| s.footprint.contains(cube.position, cube.size / 2.0));
+        let spot = surface.and_then(|s| draw_spot_on(lab, s, cube.size, &placed, rng));
+        let yaw = uniform(rng, -std::f64::consts::PI, std::f64::consts::PI);
+        let (position, yaw) = match spot {
+            Some(p) => (p, yaw),
+            None => (cube.position, cube.yaw),
+        };
+        placed.push(position);
+        poses.push((position, yaw));
+    }
+    poses
+}
+
+/// A seeded pose on free floor (room to turn, away from the cubes) from which every table
+/// and station can be reached. Bounded tries; `None` when none is found.
+fn draw_free_pose(lab: &Lab, cubes: &[(Point, f64)], rng: &mut SplitMix64) -> Option<Pose2> {
+    let room = lab.spec.room_size;
+    for _ in 0..64 {
+        let p = Point::new(uniform(rng, -room.x / 2.0, room.x / 2.0), uniform(rng, -room.y / 2.0, room.y / 2.0));
+        let yaw = uniform(rng, -std::f64::consts::PI, std::f64::consts::PI);
+        if lab.grid.static_clearance(p) < ROBOT_RADIUS + MOVE_PROFILE.clearance + CELL
+            || cubes.iter().any(|(c, _)| (*c - p).norm() < 1.0)
+        {
+            continue;
+        }
+        let reaches_all = (0..lab.spec.surfaces.len())
+            .all(|s| lab.grid.reachable(p, lab.approach_pose(s), &MOVE_PROFILE));
+        if reaches_all {
+            return Some(Pose2::new(p.x, p.y, yaw));
+        }
+    }
+    None
+}
+
+/// A disturbance with its timing and parameters drawn around the written values (seeded
+/// variation). Which event a scripted one waits for (`nth`) stays as written.
+fn vary(d: &Disturbance, rng: &mut SplitMix64) -> Disturbance {
+    use Disturbance::*;
+    let mut scale = |lo: f64, hi: f64, v: f64| v * uniform(rng, lo, hi);
+    match d.clone() {
+        BatteryLevel { level, when } => {
+            let level = scale(0.6, 1.2, level);
+            let when = match when {
+                BatteryWhen::At(t) => BatteryWhen::At(scale(0.5, 1.5, t)),
+                BatteryWhen::AfterCarrying(m) => BatteryWhen::AfterCarrying(scale(0.5, 3.0, m)),
+            };
+            BatteryLevel { level, when }
+        }
+        BlockTarget { nth_move, delay, duration, size } => BlockTarget {
+            nth_move,
+            delay: scale(0.5, 1.5, delay),
+            duration: scale(0.5, 1.75, duration),
+            size: scale(0.8, 1.2, size),
+        },
+        GraspSlip { nth, probability } => GraspSlip { nth, probability },
+        DropCube { after_carrying, nth, probability } => {
+            DropCube { after_carrying: scale(0.5, 2.5, after_carrying), nth, probability }
+        }
+        MoveCube { cube, to, when } => {
+            let when = match when {
+                MoveWhen::At(t) => MoveWhen::At(scale(0.5, 1.5, t)),
+                MoveWhen::AfterRestingAt { surface, seconds } => {
+                    MoveWhen::AfterRestingAt { surface, seconds: scale(0.5, 2.0, seconds) }
+                }
+            };
+            MoveCube { cube, to, when }
+        }
+        Emergency { at, duration } => Emergency { at: scale(0.5, 1.5, at), duration: scale(0.5, 1.5, duration) },
+        Person { at, speed, size, path } => {
+            Person { at: scale(0.0, 3.0, at.max(0.5)), speed: scale(0.7, 1.3, speed), size, path }
+        }
+    }
+}
+
+/// The path a person walks: the written points, or (none written) from one side of the room
+/// to the other and back — seeded free floor points, or with `randomize = false` from the
+/// first table's working pose to the delivery side's. Legs follow the planner's free space.
+fn person_path(
+    lab: &Lab,
+    written: &[[f64; 2]],
+    cubes: &[(Point, f64)],
+    randomize: bool,
+    rng: &mut SplitMix64,
+) -> Vec<Point> {
+    if !written.is_empty() {
+        return written.iter().map(|p| Point::new(p[0], p[1])).collect();
+    }
+    let (a, b) = if randomize {
+        let mut ends = None;
+        for _ in 0..8 {
+            if let (Some(a), Some(b)) = (draw_free_pose(lab, cubes, rng), draw_free_pose(lab, cubes, rng)) {
+                if (a.position() - b.position()).norm() >= 3.0 {
+                    ends = Some((a, b));
+                    break;
+                }
+            }
+        }
+        match ends {
+            Some(ends) => ends,
+            None => return Vec::new(),
+        }
+    } else {
+        let first = lab.surfaces_with(Role::Fetch).next().unwrap_or(0);
+        let last = lab.surfaces_with(Role::Delivery).next().unwrap_or(lab.spec.surfaces.len().saturating_sub(1));
+        (lab.approach_pose(first), lab.approach_pose(last))
+    };
+    let walk = NavProfile { clearance: 0.0, ..MOVE_PROFILE };
+    let there = lab.grid.plan(a.position(), b, &walk, &[]).unwrap_or_else(|_| vec![a.position(), b.position()]);
+    let mut path = there.clone();
+    path.extend(there.iter().rev().skip(1));
+    path
 }
 
 /// A condition over bound arguments: unbound or ill-typed arguments make it false.
@@ -1404,7 +1906,7 @@ impl World for SimWorld {
     /// rests where the trigger watches. Those waiting for the robot to act (a grasp, a carry,
     /// a MoveTo) or drawn at random do not keep a finished run going.
     fn disturbances_pending(&self) -> bool {
-        if !self.pending_obstacles.is_empty() {
+        if !self.pending_obstacles.is_empty() || self.persons.iter().any(|p| !p.gone) {
             return true;
         }
         self.disturbances.iter().any(|d| {
@@ -1426,5 +1928,76 @@ impl World for SimWorld {
 
     fn time(&self) -> f64 {
         self.time
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeSet;
+    use std::f64::consts::FRAC_PI_2;
+
+    /// The lab's fixed set-up: the robot at (0, 0) facing +y, nothing in front of it.
+    fn fixed_world() -> SimWorld {
+        let lab = Lab::default_lab().expect("lab");
+        SimWorld::new(lab, &Scenario::nominal().fixed(), 0).expect("world")
+    }
+
+    #[test]
+    fn the_base_pushes_a_cube_on_the_floor_it_drives_into() {
+        let mut world = fixed_world();
+        assert!(world.put_cube_on_floor(0, 0.0, 0.8));
+        for _ in 0..20 {
+            World::advance(&mut world);
+        }
+        let before = world.cube_position(0);
+        assert!(before[2] < 0.05 && (before[1] - 0.8).abs() < 0.01, "the cube lies on the floor: {before:?}");
+        world.begin_straight(Pose2::new(0.0, 1.6, FRAC_PI_2), 0.3);
+        for _ in 0..60 {
+            World::advance(&mut world);
+        }
+        let after = world.cube_position(0);
+        assert!(world.robot_pose().y > 1.55, "the base drove on: {:?}", world.robot_pose());
+        assert!(after[1] - before[1] > 0.3, "the cube was pushed ahead: {before:?} -> {after:?}");
+        assert!(world.stats().physics_steps > 0);
+    }
+
+    #[test]
+    fn the_base_stops_at_a_wall_it_drives_into() {
+        let mut world = fixed_world();
+        // Straight at the partition (its near face is at y = -1.54) from (0, 0).
+        world.begin_straight(Pose2::new(0.5, -1.6, FRAC_PI_2), 0.5);
+        let mut touched = false;
+        for _ in 0..80 {
+            World::advance(&mut world);
+            touched |= world.base_in_contact();
+        }
+        let y = world.robot_pose().y;
+        assert!(touched, "the body touched the partition");
+        assert!(y > -1.54 - 0.0 + BASE_RADIUS - 0.03 && y < -1.0, "it stopped at the wall: y = {y}");
+        assert_eq!(world.navigation(), NavStatus::Moving, "the drive did not arrive");
+    }
+
+    #[test]
+    fn without_randomize_no_draw_changes_the_set_up_and_with_it_the_seed_does() {
+        let lab = Lab::default_lab().expect("lab");
+        let fixed: Vec<u64> = (0..3)
+            .map(|seed| SimWorld::new(lab.clone(), &Scenario::nominal().fixed(), seed).expect("world").state_digest())
+            .collect();
+        assert!(fixed.iter().all(|d| *d == fixed[0]), "{fixed:?}");
+        let varied: BTreeSet<u64> = (0..8)
+            .map(|seed| SimWorld::new(lab.clone(), &Scenario::nominal(), seed).expect("world").state_digest())
+            .collect();
+        assert_eq!(varied.len(), 8);
+        // Every varied set-up keeps the cubes on their tables within reach and the robot free.
+        for seed in 0..8 {
+            let world = SimWorld::new(lab.clone(), &Scenario::nominal(), seed).expect("world");
+            for c in 0..world.cubes.len() {
+                let s = world.surface_under_cube(c).expect("on a table");
+                let stand = world.lab.pose_facing_on_surface(s, world.cube_point(c));
+                assert!(reach_from(&stand, world.cube_position(c)), "seed {seed}: cube {c} out of reach");
+            }
+            assert!(world.lab.grid.fits(world.robot_pose().position(), &[]), "seed {seed}");
+        }
     }
 }

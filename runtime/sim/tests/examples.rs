@@ -61,7 +61,8 @@ fn run_in_lab(
     scenario: &str,
     seed: u64,
 ) -> (RunSummary, SimWorld, MemoryTrace) {
-    let scenario = Scenario::named(scenario).expect("scenario");
+    // The fixed set-up: the assertions name exact episodes.
+    let scenario = Scenario::named(scenario).expect("scenario").fixed();
     let mut world = SimWorld::new(Arc::clone(lab), &scenario, seed).expect("world");
     world.bind(&example.model).unwrap_or_else(|e| panic!("{}: {e}", example.name));
     let mut trace = MemoryTrace::default();

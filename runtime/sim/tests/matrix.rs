@@ -228,7 +228,9 @@ impl Sweep {
 }
 
 fn run_case(lab: &std::sync::Arc<Lab>, example: &Example, target: &str, scenario_name: &str) -> Case {
-    let scenario = Scenario::named(scenario_name).unwrap_or_else(|| panic!("scenario {scenario_name}"));
+    // The fixed set-up: the assertions below name the exact episode of each scenario.
+    let scenario =
+        Scenario::named(scenario_name).unwrap_or_else(|| panic!("scenario {scenario_name}")).fixed();
     let config = RunConfig { max_ticks: policyc_sim::ticks_for(1800.0), ..RunConfig::default() };
     let slot = RefCell::new(SkillSlot::default());
     let mut sink = SlotSink(&slot);

@@ -31,7 +31,8 @@ struct Lab1 {
 impl Lab1 {
     fn new(scenario: &str, seed: u64) -> Lab1 {
         let lab = Lab::default_lab().expect("lab");
-        let scenario = Scenario::named(scenario).expect("scenario");
+        // The fixed set-up: the tests drive skills from known poses.
+        let scenario = Scenario::named(scenario).expect("scenario").fixed();
         let mut world = SimWorld::new(lab, &scenario, seed).expect("world");
         let ids = world.bind_names(NAMES).expect("names");
         Lab1 { world, ids }
