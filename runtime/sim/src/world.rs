@@ -1264,7 +1264,12 @@ impl SimWorld {
             .iter()
             .enumerate()
             .any(|(i, c)| self.robot.held != Some(i) && !self.physics.bodies[c.body].is_sleeping());
-        if awake || (moved && self.base_near_low_cube(before, after)) {
+        let near = moved && self.base_near_low_cube(before, after);
+        if near {
+            self.push_cubes(before, after);
+        }
+        let awake = awake || (near && self.cubes.iter().any(|c| !self.physics.bodies[c.body].is_sleeping()));
+        if awake || near {
             for k in 1..=SUBSTEPS {
                 // The kinematic base sweeps the tick's motion, so the solver pushes what it meets.
                 let t = k as f64 / SUBSTEPS as f64;
@@ -1407,6 +1412,36 @@ impl SimWorld {
         if changed {
             self.floor_cubes = floor;
             self.obstacle_version += 1;
+        }
+    }
+
+    /// The base's body shoves a low cube it overlaps out of its way: the cube is set just
+    /// outside the body, away from the base's centre, moving with the base, and the solver
+    /// takes it from there (friction, tumbling, settling). The kinematic cylinder alone lets a
+    /// light cube slip under it at these speeds.
+    fn push_cubes(&mut self, before: Pose2, after: Pose2) {
+        let velocity = (after.position() - before.position()) / TICK;
+        for c in 0..self.cubes.len() {
+            let [x, y, z] = self.cube_position(c);
+            let half = self.cubes[c].size / 2.0;
+            if self.robot.held == Some(c) || z > BASE_HEIGHT + half {
+                continue;
+            }
+            let offset = Point::new(x, y) - after.position();
+            let distance = offset.norm();
+            let touching = BASE_RADIUS + half * std::f64::consts::SQRT_2;
+            if distance >= touching {
+                continue;
+            }
+            let away = if distance > 1e-9 { offset / distance } else { after.heading() };
+            let to = after.position() + away * (touching + 0.001);
+            let body = &mut self.physics.bodies[self.cubes[c].body];
+            let rotation = body.rotation();
+            body.set_position(Pose::from_parts(v3(to.x, to.y, z.max(half)), *rotation), true);
+            body.set_linvel(v3(velocity.x, velocity.y, 0.0), true);
+            body.wake_up(true);
+            self.cubes[c].resting_since = None;
+            self.queries_stale = true;
         }
     }
 
