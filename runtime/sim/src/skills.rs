@@ -269,6 +269,11 @@ enum PickPhase {
     #[default]
     Reaching,
     AlreadyHeld,
+    /// The grasp slipped: the cube slides out of the fingers until this time, then Pick fails.
+    Slipping {
+        until: f64,
+        reason: String,
+    },
     Failed(String),
 }
 
@@ -320,6 +325,14 @@ impl Skill<SimWorld> for Pick {
         match std::mem::take(&mut self.phase) {
             PickPhase::Failed(reason) => self.run.fail(world, reason),
             PickPhase::AlreadyHeld => self.run.succeed(world),
+            PickPhase::Slipping { until, reason } => {
+                if world_time(world) < until - 1e-9 {
+                    self.phase = PickPhase::Slipping { until, reason };
+                    return Status::Running;
+                }
+                world.begin_arm(world.arm_home());
+                self.run.fail(world, reason)
+            }
             PickPhase::Reaching if !world.arm_settled() => {
                 self.phase = PickPhase::Reaching;
                 if world.battery_empty() {
@@ -336,6 +349,12 @@ impl Skill<SimWorld> for Pick {
                     self.run.succeed(world)
                 }
                 Err(reason) => {
+                    // A slip takes a moment to show (seeded; none in the fixed set-up).
+                    let delay = world.slip_seconds();
+                    if delay > 0.0 && reason == "grasp slipped" {
+                        self.phase = PickPhase::Slipping { until: world_time(world) + delay, reason };
+                        return Status::Running;
+                    }
                     world.begin_arm(world.arm_home());
                     self.run.fail(world, reason)
                 }

@@ -1185,6 +1185,16 @@ impl SimWorld {
         self.persons.iter().filter(|p| p.collider.is_some()).map(|p| p.footprint.center).collect()
     }
 
+    /// How long a slipping grasp takes to show (seeded variation: 0.2–1.5 s; none in the
+    /// fixed set-up, where Pick fails at once).
+    pub(crate) fn slip_seconds(&mut self) -> f64 {
+        if self.randomize {
+            uniform(&mut self.rng, 0.2, 1.5)
+        } else {
+            0.0
+        }
+    }
+
     /// Can the base move this tick (battery left, not shut down for an emergency)?
     pub(crate) fn base_powered(&self) -> bool {
         self.powered()

@@ -303,7 +303,7 @@ fn unknown_top_level_key_in_a_scenario_is_reported_on_its_line() {
     assert_eq!(
         scenario_error(source).lines().next().map(str::to_string),
         Some(
-            "bad-scenario.toml:2: unknown field `seed`, expected one of `name`, `description`, `disturbance`"
+            "bad-scenario.toml:2: unknown field `seed`, expected one of `name`, `description`, `randomize`, `extends`, `disturbance`"
                 .to_string()
         )
     );

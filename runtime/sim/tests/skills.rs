@@ -276,29 +276,31 @@ fn dock_docks_at_the_inspection_table_and_moving_undocks() {
 
 #[test]
 fn move_to_fails_when_the_target_is_blocked_then_succeeds_once_it_clears() {
+    // nav-blocked (fixed): an obstacle stands on the goal from 1 s to 15 s. MoveTo waits for
+    // it with bounded patience (10 s), fails, and the next MoveTo waits again and arrives.
     let mut lab = Lab1::new("nav-blocked", 0);
     let (status, reason) = lab.run("MoveTo", &["cube"]);
     assert_eq!(status, Status::Failure);
-    assert!(reason.as_deref().is_some_and(|r| r.starts_with("path blocked")), "{reason:?}");
+    assert_eq!(reason.as_deref(), Some("path blocked: the goal stayed occupied for 10 s"));
     assert!(!lab.holds("RobotAt", &["cube"]));
-    assert!(lab.world.time() >= 1.0, "it failed after the obstacle appeared, while driving");
-    let (status, _) = lab.run("MoveTo", &["cube"]);
-    assert_eq!(status, Status::Failure, "still blocked right after");
-    lab.wait(8.0);
-    assert_eq!(lab.run("MoveTo", &["cube"]), OK, "the obstacle left");
+    let t = lab.world.time();
+    assert!((11.0..12.0).contains(&t), "it failed once the patience ran out, at {t} s");
+    assert_eq!(lab.run("MoveTo", &["cube"]), OK, "the obstacle left while it waited");
+    assert!(lab.world.time() >= 15.0, "it arrived after the obstacle left: {}", lab.world.time());
     assert!(lab.holds("RobotAt", &["cube"]));
 }
 
 #[test]
 fn block_target_picks_the_nth_move() {
     // A scenario blocking the second move's target leaves the first one alone.
-    let source = "[[disturbance]]\nkind = \"block-target\"\nnth_move = 2\ndelay = 0.0\n";
+    let source =
+        "randomize = false\n[[disturbance]]\nkind = \"block-target\"\nnth_move = 2\ndelay = 0.0\nduration = 30.0\n";
     let scenario = Scenario::from_toml(source, "second.toml").expect("valid");
     let mut world = SimWorld::new(Lab::default_lab().expect("lab"), &scenario, 0).expect("world");
     let ids = world.bind_names(&["fetch_table2", "fetch_table3"]).expect("names");
     assert_eq!(run_skill(&mut world, "MoveTo", &ids[..1], 100.0), OK);
     let (status, reason) = run_skill(&mut world, "MoveTo", &ids[1..], 100.0);
-    assert_eq!((status, reason.as_deref()), (Status::Failure, Some("path blocked: the goal is occupied")));
+    assert_eq!((status, reason.as_deref()), (Status::Failure, Some("path blocked: the goal stayed occupied for 10 s")));
 }
 
 #[test]
