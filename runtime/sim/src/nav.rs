@@ -265,6 +265,11 @@ impl NavGrid {
             path.push(points[j]);
             i = j;
         }
+        // Start and goal in one cell: the descent is that cell alone, and the path must still
+        // end at the goal (without it the drive had nowhere to go and never arrived).
+        if path.last() != Some(&goal_point) {
+            path.push(goal_point);
+        }
         Ok(path)
     }
 
@@ -344,5 +349,22 @@ impl NavGrid {
     /// Is `goal` reachable from `start` for the profile (ignoring temporary obstacles)?
     pub fn reachable(&self, start: Point, goal: Pose2, profile: &NavProfile) -> bool {
         self.plan(start, goal, profile, &[]).is_ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_goal_in_the_start_cell_still_ends_the_path() {
+        let spec = WorldSpec::default_lab().expect("lab");
+        let grid = NavGrid::new(&spec);
+        let start = Point::new(0.02, 0.02);
+        let goal = Pose2::new(0.08, 0.07, 1.0);
+        assert_eq!(grid.cell_of(start), grid.cell_of(goal.position()));
+        let path = grid.plan(start, goal, &MOVE_PROFILE, &[]).expect("a path");
+        assert_eq!(path.first(), Some(&start));
+        assert_eq!(path.last(), Some(&goal.position()), "{path:?}");
     }
 }

@@ -2024,6 +2024,23 @@ mod tests {
     }
 
     #[test]
+    fn a_move_to_whose_body_is_stopped_by_something_the_planner_does_not_know_stalls_with_a_reason() {
+        use policyc_runtime::skill::Status;
+        let mut world = fixed_world();
+        let ids = world.bind_names(&["fetch_table2"]).expect("bind");
+        // A pane the grid was built without (as a glass wall the map lacks) across the way.
+        world.fixed.push(Footprint::new(Point::new(0.0, 1.2), Point::new(2.0, 0.05), 0.0));
+        let (status, reason) = crate::run_skill(&mut world, "MoveTo", &ids, 60.0);
+        assert_eq!(status, Status::Failure);
+        assert_eq!(reason.as_deref(), Some("stalled: no progress for 5 s (the base is in contact)"));
+        let t = world.time();
+        assert!(t > 5.0 && t < 8.0, "it gave up 5 s after it stopped: {t} s");
+        let y = world.robot_pose().y;
+        assert!((y - (1.175 - BASE_RADIUS)).abs() < 0.03, "the body stopped at the pane: y = {y}");
+        assert!(matches!(world.robot.base, Base::Idle), "the base was stopped");
+    }
+
+    #[test]
     fn without_randomize_no_draw_changes_the_set_up_and_with_it_the_seed_does() {
         let lab = Lab::default_lab().expect("lab");
         let fixed: Vec<u64> = (0..3)
