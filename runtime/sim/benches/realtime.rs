@@ -34,7 +34,13 @@ fn episode(lab: &Arc<Lab>, model: &Model, policy: &Policy<'_>, scenario: &Scenar
     episode_with_seed(lab, model, policy, scenario, 1)
 }
 
-fn episode_with_seed(lab: &Arc<Lab>, model: &Model, policy: &Policy<'_>, scenario: &Scenario, seed: u64) -> RunSummary {
+fn episode_with_seed(
+    lab: &Arc<Lab>,
+    model: &Model,
+    policy: &Policy<'_>,
+    scenario: &Scenario,
+    seed: u64,
+) -> RunSummary {
     let mut world = SimWorld::new(Arc::clone(lab), scenario, seed).expect("world");
     world.bind(model).expect("bound");
     let config = RunConfig { max_ticks: 50_000, ..RunConfig::default() };
@@ -101,7 +107,9 @@ fn realtime_with_body_and_noise(c: &mut Criterion) {
     );
     let mut group = c.benchmark_group("five_cubes_recharge_nominal_varied");
     group.sample_size(20);
-    group.bench_function("bt_8_seeds", |b| b.iter(|| black_box(varied_episodes(&lab, &model, &policy, &scenario))));
+    group.bench_function("bt_8_seeds", |b| {
+        b.iter(|| black_box(varied_episodes(&lab, &model, &policy, &scenario)))
+    });
     group.finish();
 }
 

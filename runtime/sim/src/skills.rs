@@ -238,7 +238,9 @@ impl Skill<SimWorld> for MoveTo {
                 } else if now - since >= STALL_SECONDS - 1e-9 {
                     world.stop_base();
                     let contact = if world.base_in_contact() { " (the base is in contact)" } else { "" };
-                    return self.run.fail(world, format!("stalled: no progress for {STALL_SECONDS} s{contact}"));
+                    return self
+                        .run
+                        .fail(world, format!("stalled: no progress for {STALL_SECONDS} s{contact}"));
                 }
                 Status::Running
             }

@@ -1414,7 +1414,9 @@ impl SimWorld {
         }
         // Cubes lying on the floor are obstacles for the planner: a change re-checks paths.
         let floor: Vec<(usize, Point)> = (0..self.cubes.len())
-            .filter(|&c| self.cube_resting(c) && self.cube_on_floor(c) && self.surface_under_cube(c).is_none())
+            .filter(|&c| {
+                self.cube_resting(c) && self.cube_on_floor(c) && self.surface_under_cube(c).is_none()
+            })
             .map(|c| (c, self.cube_point(c)))
             .collect();
         let changed = floor.len() != self.floor_cubes.len()
@@ -1700,7 +1702,8 @@ impl SimWorld {
         }
         if self.randomize {
             // Seeded variation: where on the table the person puts it.
-            let others: Vec<Point> = (0..self.cubes.len()).filter(|&o| o != c).map(|o| self.cube_point(o)).collect();
+            let others: Vec<Point> =
+                (0..self.cubes.len()).filter(|&o| o != c).map(|o| self.cube_point(o)).collect();
             let lab = Arc::clone(&self.lab);
             if let Some(p) = draw_spot_on(&lab, target, size, &others, &mut self.rng) {
                 spot = p;
@@ -1734,7 +1737,12 @@ impl SimWorld {
 /// before the first point closer than [`BASE_RADIUS`] to a fixed body or blocking obstacle —
 /// unless that motion moves it out of a contact it already is in. Returns where it ends and
 /// whether a contact cut the motion.
-fn body_motion(fixed: &[Footprint], blocking: &[TemporaryObstacle], start: Point, end: Point) -> (Point, bool) {
+fn body_motion(
+    fixed: &[Footprint],
+    blocking: &[TemporaryObstacle],
+    start: Point,
+    end: Point,
+) -> (Point, bool) {
     let clearance = |p: Point| {
         let walls = fixed.iter().map(|f| f.distance(p)).fold(f64::INFINITY, f64::min);
         blocking.iter().map(|o| o.footprint.distance(p)).fold(walls, f64::min)
@@ -1773,7 +1781,13 @@ fn reach_from(pose: &Pose2, p: [f64; 3]) -> bool {
 /// A seeded spot for a cube of `size` on `surface`'s top: uniform over the top minus
 /// [`TABLE_MARGIN`], reachable from where the robot would stand to pick it, and clear of
 /// `others`. Bounded tries; `None` when none fits.
-fn draw_spot_on(lab: &Lab, surface: usize, size: f64, others: &[Point], rng: &mut SplitMix64) -> Option<Point> {
+fn draw_spot_on(
+    lab: &Lab,
+    surface: usize,
+    size: f64,
+    others: &[Point],
+    rng: &mut SplitMix64,
+) -> Option<Point> {
     let s = &lab.spec.surfaces[surface];
     let margin = TABLE_MARGIN.max(size);
     let (hx, hy) = (s.footprint.half.x - margin, s.footprint.half.y - margin);
@@ -1818,15 +1832,16 @@ fn draw_cube_poses(lab: &Lab, rng: &mut SplitMix64) -> Vec<(Point, f64)> {
 fn draw_free_pose(lab: &Lab, cubes: &[(Point, f64)], rng: &mut SplitMix64) -> Option<Pose2> {
     let room = lab.spec.room_size;
     for _ in 0..64 {
-        let p = Point::new(uniform(rng, -room.x / 2.0, room.x / 2.0), uniform(rng, -room.y / 2.0, room.y / 2.0));
+        let p =
+            Point::new(uniform(rng, -room.x / 2.0, room.x / 2.0), uniform(rng, -room.y / 2.0, room.y / 2.0));
         let yaw = uniform(rng, -std::f64::consts::PI, std::f64::consts::PI);
         if lab.grid.static_clearance(p) < ROBOT_RADIUS + MOVE_PROFILE.clearance + CELL
             || cubes.iter().any(|(c, _)| (*c - p).norm() < 1.0)
         {
             continue;
         }
-        let reaches_all = (0..lab.spec.surfaces.len())
-            .all(|s| lab.grid.reachable(p, lab.approach_pose(s), &MOVE_PROFILE));
+        let reaches_all =
+            (0..lab.spec.surfaces.len()).all(|s| lab.grid.reachable(p, lab.approach_pose(s), &MOVE_PROFILE));
         if reaches_all {
             return Some(Pose2::new(p.x, p.y, yaw));
         }
@@ -1867,7 +1882,9 @@ fn vary(d: &Disturbance, rng: &mut SplitMix64) -> Disturbance {
             };
             MoveCube { cube, to, when }
         }
-        Emergency { at, duration } => Emergency { at: scale(0.5, 1.5, at), duration: scale(0.5, 1.5, duration) },
+        Emergency { at, duration } => {
+            Emergency { at: scale(0.5, 1.5, at), duration: scale(0.5, 1.5, duration) }
+        }
         Person { at, speed, size, path } => {
             Person { at: scale(0.0, 3.0, at.max(0.5)), speed: scale(0.7, 1.3, speed), size, path }
         }
@@ -1903,11 +1920,13 @@ fn person_path(
         }
     } else {
         let first = lab.surfaces_with(Role::Fetch).next().unwrap_or(0);
-        let last = lab.surfaces_with(Role::Delivery).next().unwrap_or(lab.spec.surfaces.len().saturating_sub(1));
+        let last =
+            lab.surfaces_with(Role::Delivery).next().unwrap_or(lab.spec.surfaces.len().saturating_sub(1));
         (lab.approach_pose(first), lab.approach_pose(last))
     };
     let walk = NavProfile { clearance: 0.0, ..MOVE_PROFILE };
-    let there = lab.grid.plan(a.position(), b, &walk, &[]).unwrap_or_else(|_| vec![a.position(), b.position()]);
+    let there =
+        lab.grid.plan(a.position(), b, &walk, &[]).unwrap_or_else(|_| vec![a.position(), b.position()]);
     let mut path = there.clone();
     path.extend(there.iter().rev().skip(1));
     path
@@ -2044,7 +2063,9 @@ mod tests {
     fn without_randomize_no_draw_changes_the_set_up_and_with_it_the_seed_does() {
         let lab = Lab::default_lab().expect("lab");
         let fixed: Vec<u64> = (0..3)
-            .map(|seed| SimWorld::new(lab.clone(), &Scenario::nominal().fixed(), seed).expect("world").state_digest())
+            .map(|seed| {
+                SimWorld::new(lab.clone(), &Scenario::nominal().fixed(), seed).expect("world").state_digest()
+            })
             .collect();
         assert!(fixed.iter().all(|d| *d == fixed[0]), "{fixed:?}");
         let varied: BTreeSet<u64> = (0..8)

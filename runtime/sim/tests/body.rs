@@ -55,9 +55,8 @@ fn a_person_standing_on_the_straight_path_forces_a_detour() {
 #[test]
 fn an_occupied_goal_is_waited_for_and_reached_when_it_clears() {
     // An obstacle stands on the goal from 1 s to 5 s: MoveTo waits instead of failing.
-    let mut w = world(
-        "randomize = false\n[[disturbance]]\nkind = \"block-target\"\ndelay = 1.0\nduration = 4.0\n",
-    );
+    let mut w =
+        world("randomize = false\n[[disturbance]]\nkind = \"block-target\"\ndelay = 1.0\nduration = 4.0\n");
     let ids = w.bind_names(&["delivery"]).expect("bind");
     let (status, reason) = run_skill(&mut w, "MoveTo", &ids, 60.0);
     assert_eq!(status, Status::Success, "{reason:?}");
@@ -68,9 +67,8 @@ fn an_occupied_goal_is_waited_for_and_reached_when_it_clears() {
 
 #[test]
 fn a_goal_occupied_longer_than_the_patience_fails_with_a_reason_after_the_patience() {
-    let mut w = world(
-        "randomize = false\n[[disturbance]]\nkind = \"block-target\"\ndelay = 1.0\nduration = 60.0\n",
-    );
+    let mut w =
+        world("randomize = false\n[[disturbance]]\nkind = \"block-target\"\ndelay = 1.0\nduration = 60.0\n");
     let ids = w.bind_names(&["delivery"]).expect("bind");
     let (status, reason) = run_skill(&mut w, "MoveTo", &ids, 60.0);
     assert_eq!(status, Status::Failure);

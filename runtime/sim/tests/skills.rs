@@ -300,7 +300,10 @@ fn block_target_picks_the_nth_move() {
     let ids = world.bind_names(&["fetch_table2", "fetch_table3"]).expect("names");
     assert_eq!(run_skill(&mut world, "MoveTo", &ids[..1], 100.0), OK);
     let (status, reason) = run_skill(&mut world, "MoveTo", &ids[1..], 100.0);
-    assert_eq!((status, reason.as_deref()), (Status::Failure, Some("path blocked: the goal stayed occupied for 10 s")));
+    assert_eq!(
+        (status, reason.as_deref()),
+        (Status::Failure, Some("path blocked: the goal stayed occupied for 10 s"))
+    );
 }
 
 #[test]

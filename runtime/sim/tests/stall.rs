@@ -7,10 +7,15 @@ use policyc_runtime::{MemoryTrace, Policy, RunConfig, TraceEvent};
 use policyc_sim::{run_episode, Lab, Scenario};
 
 fn five_cubes_recharge() -> (policyc_ir::model::Model, policyc_ir::bt::Bt) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/five_cubes_recharge.pol");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/five_cubes_recharge.pol");
     let text = std::fs::read_to_string(&path).expect("example");
-    let analysis =
-        policyc_sema::analyze("five_cubes_recharge.pol", &text, &policyc_sema::Stdlib, policyc_sema::Options::default());
+    let analysis = policyc_sema::analyze(
+        "five_cubes_recharge.pol",
+        &text,
+        &policyc_sema::Stdlib,
+        policyc_sema::Options::default(),
+    );
     assert!(!analysis.has_errors(), "{:?}", analysis.diagnostics);
     let bt = analysis.bts[0].clone().expect("a BT");
     (analysis.model, bt)

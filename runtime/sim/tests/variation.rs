@@ -34,7 +34,8 @@ impl Compiled {
 fn compile(file: &str) -> Compiled {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples").join(file);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
-    let analysis = policyc_sema::analyze(file, &text, &policyc_sema::Stdlib, policyc_sema::Options::default());
+    let analysis =
+        policyc_sema::analyze(file, &text, &policyc_sema::Stdlib, policyc_sema::Options::default());
     assert!(!analysis.has_errors(), "{file}: {:?}", analysis.diagnostics);
     let bt = analysis.bts[0].clone().expect("a BT");
     let fsm = lower_fsm(&bt, &analysis.model);
@@ -80,7 +81,8 @@ fn twenty_seeds_give_twenty_distinct_traces_per_target_in_each_disturbance_scena
                         let distinct: BTreeSet<Vec<u8>> =
                             (0..20).map(|seed| trace(lab, policy, target, &scenario, seed)).collect();
                         if distinct.len() != 20 {
-                            failures.push(format!("{scenario_name} {target}: {} distinct of 20", distinct.len()));
+                            failures
+                                .push(format!("{scenario_name} {target}: {} distinct of 20", distinct.len()));
                         }
                     }
                     failures
@@ -148,7 +150,8 @@ fn randomize_false_gives_the_fixed_episode_recorded_before_the_variation_for_eve
 fn randomize_false_in_a_scenario_file_extending_a_named_one_is_that_fixed_episode() {
     let lab = Lab::default_lab().expect("lab");
     let policy = compile("recharge.pol");
-    let file = Scenario::from_toml("extends = \"nav-blocked\"\nrandomize = false\n", "fixed.toml").expect("parses");
+    let file =
+        Scenario::from_toml("extends = \"nav-blocked\"\nrandomize = false\n", "fixed.toml").expect("parses");
     assert!(!file.randomize);
     let named = Scenario::named("nav-blocked").expect("named").fixed();
     assert_eq!(file.disturbances, named.disturbances);
@@ -158,5 +161,8 @@ fn randomize_false_in_a_scenario_file_extending_a_named_one_is_that_fixed_episod
         assert!(a == b, "{target}: the fixed nav-blocked episode depends on the seed");
     }
     let bad = Scenario::from_toml("extends = \"nav-blockd\"\n", "bad.toml").expect_err("unknown name");
-    assert!(bad.to_string().starts_with("bad.toml:1: `extends` = \"nav-blockd\" is not a named scenario"), "{bad}");
+    assert!(
+        bad.to_string().starts_with("bad.toml:1: `extends` = \"nav-blockd\" is not a named scenario"),
+        "{bad}"
+    );
 }
