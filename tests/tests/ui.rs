@@ -166,7 +166,8 @@ fn parse_expectation(severity: Severity, comment: &str, written_on: usize) -> Re
 fn lab_binding_diagnostics(analysis: &Analysis) -> Result<Vec<Diagnostic>, String> {
     let Some(Some(bt)) = analysis.bts.first() else { return Ok(Vec::new()) };
     let lab = policyc_sim::Lab::default_lab().map_err(|e| e.to_string())?;
-    let mut world = policyc_sim::SimWorld::new(lab, &policyc_sim::Scenario::nominal(), 0).map_err(|e| e.to_string())?;
+    let mut world =
+        policyc_sim::SimWorld::new(lab, &policyc_sim::Scenario::nominal(), 0).map_err(|e| e.to_string())?;
     world.bind(&analysis.model).map_err(|e| e.to_string())?;
     let policy = policyc_runtime::Policy::Bt(bt);
     Ok(match policyc_runtime::Session::new(&policy, &analysis.model, &world, &Default::default()) {
@@ -235,7 +236,10 @@ fn check_suite_file(path: &Path, display: &str) -> Result<(), String> {
     let selected = suite.select_task.as_ref().and_then(|name| select_task(&analysis, name.as_deref()).err());
     let mut extra: Vec<Diagnostic> = selected.into_iter().collect();
     if suite.bind_lab && !analysis.has_errors() {
-        extra.extend(lab_binding_diagnostics(&analysis).map_err(|e| format!("{display}: cannot bind to the lab: {e}"))?);
+        extra.extend(
+            lab_binding_diagnostics(&analysis)
+                .map_err(|e| format!("{display}: cannot bind to the lab: {e}"))?,
+        );
     }
     let actual = actual_diagnostics_with(&analysis, extra);
     let (missing, unexpected) = compare(&suite.expectations, &actual);

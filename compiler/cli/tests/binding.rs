@@ -57,7 +57,8 @@ const PLACE: &str =
 const PLACE_ONE: &str =
     "skill Place(o: Object) { pre InHand(o), RobotAt(delivery) post ObjectAt(o, delivery) del InHand(o) }";
 const PICK: &str = "skill Pick(o: Object) { pre RobotAt(o) post InHand(o) del ObjectAt(o, _) }";
-const FETCH: &str = "entity cube: Object\nentity delivery: Location\ntask Fetch { goal ObjectAt(cube, delivery) }\n";
+const FETCH: &str =
+    "entity cube: Object\nentity delivery: Location\ntask Fetch { goal ObjectAt(cube, delivery) }\n";
 
 /// Run `source` as a BT in the lab with a trace file; assert it was refused before any tick
 /// (exit 1, no summary, no trace written) and return (stdout, stderr).
@@ -92,12 +93,15 @@ fn the_fetch_domain_of_these_tests_runs_in_the_lab() {
 
 #[test]
 fn an_unknown_skill_is_refused_at_its_declaration() {
-    let source = domain(PICK, "skill Teleport(o: Object, at: Location) { post ObjectAt(o, at) cost 0 }\n")
-        + FETCH;
+    let source =
+        domain(PICK, "skill Teleport(o: Object, at: Location) { post ObjectAt(o, at) cost 0 }\n") + FETCH;
     let (_, err) = refused("unknown-skill", &source, "human");
     assert!(err.contains("[unimplemented-skill] Error"), "{err}");
     assert!(err.contains("the lab has no implementation of skill `Teleport`"), "{err}");
-    assert!(err.contains("`Pick(o: Object)`") && err.contains("`Search`"), "the note lists the lab's skills: {err}");
+    assert!(
+        err.contains("`Pick(o: Object)`") && err.contains("`Search`"),
+        "the note lists the lab's skills: {err}"
+    );
     assert!(err.contains("Help: use one of the skills the lab implements"), "{err}");
 }
 
@@ -122,8 +126,14 @@ fn a_parameter_type_that_is_not_the_labs_kind_is_refused() {
     let source = domain(pick, FETCH).replace("condition InHand(o: Object)", "condition InHand(o: Location)");
     let (_, err) = refused("kind", &source, "human");
     assert!(err.contains("[implementation-kind-mismatch] Error"), "{err}");
-    assert!(err.contains("the lab's `Pick` takes (o: Object); this policy declares `Pick(o: Location)`"), "{err}");
-    assert!(err.contains("the lab's `InHand` takes (o: Object); this policy declares `InHand(o: Location)`"), "{err}");
+    assert!(
+        err.contains("the lab's `Pick` takes (o: Object); this policy declares `Pick(o: Location)`"),
+        "{err}"
+    );
+    assert!(
+        err.contains("the lab's `InHand` takes (o: Object); this policy declares `InHand(o: Location)`"),
+        "{err}"
+    );
     assert!(err.contains("`Location` is not `Object` or a subtype of it"), "{err}");
 }
 
@@ -186,7 +196,8 @@ fn every_mismatch_is_listed_at_once_in_json() {
 #[test]
 fn batch_refuses_a_mismatch_once_before_any_episode() {
     let (dir, file) = policy_file("batch", &(domain(PICK, "") + FETCH).replace(PLACE, PLACE_ONE));
-    let out = policyc(&["batch", &file, "--targets", "bt,fsm", "--episodes", "3", "--message-format", "short"]);
+    let out =
+        policyc(&["batch", &file, "--targets", "bt,fsm", "--episodes", "3", "--message-format", "short"]);
     assert_eq!(out.status.code(), Some(1), "{}{}", stdout(&out), stderr(&out));
     assert_eq!(stderr(&out).matches("error[implementation-arity-mismatch]").count(), 1, "{}", stderr(&out));
     assert!(!stdout(&out).contains("episodes"), "no episode ran: {}", stdout(&out));

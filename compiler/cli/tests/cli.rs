@@ -313,8 +313,7 @@ fn run_chatter_option_sets_the_limit_or_turns_the_detector_off() {
             "chattering",
             "--max-ticks",
             "400",
-            "--chatter",
-            chatter,
+            &format!("--chatter={chatter}"),
         ])
     };
     let lenient = run("6/1000");
@@ -352,7 +351,16 @@ fn run_recovering_from_slips_in_the_lab_is_not_chattering() {
     std::fs::write(&scenario, text).expect("scenario file");
     let scenario = scenario.to_string_lossy().into_owned();
     for target in ["bt", "hfsm", "fsm"] {
-        let seven = policyc(&["run", "examples/recharge.pol", "--target", target, "--scenario", "random-faults", "--seed", "7"]);
+        let seven = policyc(&[
+            "run",
+            "examples/recharge.pol",
+            "--target",
+            target,
+            "--scenario",
+            "random-faults",
+            "--seed",
+            "7",
+        ]);
         assert!(!stdout(&seven).contains("chattering"), "{target} seed 7: {}", stdout(&seven));
         let slips = policyc(&["run", "examples/recharge.pol", "--target", target, "--scenario", &scenario]);
         assert_eq!(slips.status.code(), Some(0), "{target}: {}{}", stdout(&slips), stderr(&slips));
@@ -409,7 +417,14 @@ fn batch_to(file: &Path, episodes: &str, extra: &[&str], code: i32) -> Output {
     batch_of(file, "bt,seq-fsm", "nominal,grasp-failure", episodes, extra, code)
 }
 
-fn batch_of(file: &Path, targets: &str, scenarios: &str, episodes: &str, extra: &[&str], code: i32) -> Output {
+fn batch_of(
+    file: &Path,
+    targets: &str,
+    scenarios: &str,
+    episodes: &str,
+    extra: &[&str],
+    code: i32,
+) -> Output {
     let out_path = file.display().to_string();
     let mut args = vec![
         "batch",
@@ -493,10 +508,21 @@ fn batch_require_success_exits_3_naming_the_cell_below_it() {
     let dir = temp_dir("require");
     // Five simulated seconds are not enough to fetch the cube: the BT cell has no success.
     let run = |name: &str, required: &str, code: i32| {
-        batch_of(&dir.join(name), "bt", "nominal", "2", &["--max-time", "5", "--require-success", required], code)
+        batch_of(
+            &dir.join(name),
+            "bt",
+            "nominal",
+            "2",
+            &["--max-time", "5", "--require-success", required],
+            code,
+        )
     };
     let below = run("a.jsonl", "0.99", 3);
-    assert!(stderr(&below).contains("bt × nominal: 0/2 = 0.0% is below the required 99.0%"), "{}", stderr(&below));
+    assert!(
+        stderr(&below).contains("bt × nominal: 0/2 = 0.0% is below the required 99.0%"),
+        "{}",
+        stderr(&below)
+    );
     assert!(stdout(&below).contains("tick-limit 2"), "{}", stdout(&below));
     run("b.jsonl", "0.0", 0);
     run("c.jsonl", "fsm=0.99", 0);
@@ -521,11 +547,22 @@ fn batch_records_agree_on_the_outcome_and_give_failure_reasons() {
         let time = record["sim_time"].to_string();
         assert!(time.len() <= 8, "no floating-point noise: {time}");
     }
-    let seq = records.iter().find(|r| r["target"] == "seq-fsm" && r["scenario"] == "grasp-failure").expect("record");
+    let seq = records
+        .iter()
+        .find(|r| r["target"] == "seq-fsm" && r["scenario"] == "grasp-failure")
+        .expect("record");
     assert_eq!(seq["outcome"], "failure");
-    assert_eq!(seq["failures"], serde_json::json!([{"skill": "Pick(cube)", "reason": "grasp slipped", "count": 1}]));
+    assert_eq!(
+        seq["failures"],
+        serde_json::json!([{"skill": "Pick(cube)", "reason": "grasp slipped", "count": 1}])
+    );
     // The same (scenario, episode) gets the same seed for every target.
-    let seed = |target: &str| records.iter().find(|r| r["target"] == target && r["scenario"] == "grasp-failure").map(|r| r["seed"].clone());
+    let seed = |target: &str| {
+        records
+            .iter()
+            .find(|r| r["target"] == target && r["scenario"] == "grasp-failure")
+            .map(|r| r["seed"].clone())
+    };
     assert_eq!(seed("bt"), seed("seq-fsm"));
 }
 
@@ -536,7 +573,16 @@ fn every_named_scenario_is_listed_by_scenarios_and_run_help() {
     let help = policyc(&["run", "--help"]);
     let via_run = policyc(&["run", "examples/fetch.pol", "--target", "bt", "--scenario", "help"]);
     assert_eq!(stdout(&via_run), stdout(&list));
-    for name in ["nominal", "battery-drain", "cube-moved-after-done", "nav-blocked", "grasp-failure", "cube-dropped", "emergency", "random-faults"] {
+    for name in [
+        "nominal",
+        "battery-drain",
+        "cube-moved-after-done",
+        "nav-blocked",
+        "grasp-failure",
+        "cube-dropped",
+        "emergency",
+        "random-faults",
+    ] {
         assert!(stdout(&list).lines().any(|line| line.starts_with(name)), "{name}: {}", stdout(&list));
         assert!(stdout(&help).contains(&format!("{name}:")), "run --help lists {name}");
     }
@@ -577,9 +623,15 @@ fn an_fsm_that_ends_with_the_goal_false_says_so_in_one_outcome() {
     ]);
     assert_eq!(out.status.code(), Some(3), "{}{}", stdout(&out), stderr(&out));
     let text = stdout(&out);
-    assert!(text.starts_with("outcome: plan-ended-goal-false — the FSM reached SUCCESS, but the goal does not hold"), "{text}");
+    assert!(
+        text.starts_with(
+            "outcome: plan-ended-goal-false — the FSM reached SUCCESS, but the goal does not hold"
+        ),
+        "{text}"
+    );
     let trace = std::fs::read_to_string(&trace).expect("trace");
-    let end: serde_json::Value = serde_json::from_str(trace.lines().last().expect("an end event")).expect("JSON");
+    let end: serde_json::Value =
+        serde_json::from_str(trace.lines().last().expect("an end event")).expect("JSON");
     assert_eq!(end["summary"]["outcome"], "plan-ended-goal-false");
     for line in trace.lines() {
         let event: serde_json::Value = serde_json::from_str(line).expect("JSON");
@@ -591,7 +643,16 @@ fn an_fsm_that_ends_with_the_goal_false_says_so_in_one_outcome() {
 
 #[test]
 fn a_run_that_ends_during_the_emergency_stop_is_stopped_by_emergency() {
-    let out = policyc(&["run", "examples/emergency_stop.pol", "--target", "bt", "--scenario", "emergency", "--max-time", "10"]);
+    let out = policyc(&[
+        "run",
+        "examples/emergency_stop.pol",
+        "--target",
+        "bt",
+        "--scenario",
+        "emergency",
+        "--max-time",
+        "10",
+    ]);
     assert_eq!(out.status.code(), Some(3), "{}{}", stdout(&out), stderr(&out));
     assert!(stdout(&out).starts_with("outcome: stopped-by-emergency"), "{}", stdout(&out));
     let tick_limit = policyc(&["run", "examples/fetch.pol", "--target", "bt", "--max-time", "5"]);

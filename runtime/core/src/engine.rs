@@ -160,18 +160,14 @@ impl Mismatch {
                     declared.params.len(),
                     if declared.params.len() == 1 { "" } else { "s" }
                 ));
-                let forms: Vec<String> = offered
-                    .iter()
-                    .map(|s| format!("`{} {s}`", what.noun()))
-                    .collect();
-                diagnostic = diagnostic.with_help(format!(
-                    "declare it as {world} implements it: {}",
-                    forms.join(" or ")
-                ));
+                let forms: Vec<String> = offered.iter().map(|s| format!("`{} {s}`", what.noun())).collect();
+                diagnostic = diagnostic
+                    .with_help(format!("declare it as {world} implements it: {}", forms.join(" or ")));
                 diagnostic
             }
             Mismatch::ParamKind { declared, span, offered, params, .. } => {
-                let mut diagnostic = Diagnostic::new(code, message, *span).with_primary_message("declared here");
+                let mut diagnostic =
+                    Diagnostic::new(code, message, *span).with_primary_message("declared here");
                 let mut fixes = Vec::new();
                 for &(index, param_span) in params {
                     let (ours, theirs) = (&declared.params[index], &offered.params[index]);
@@ -189,14 +185,14 @@ impl Mismatch {
             }
             Mismatch::EntityKind { offered, param, span, .. } => {
                 let p = &offered.params[*param];
-                Diagnostic::new(code, message, *span)
-                    .with_primary_message("declared here")
-                    .with_help(format!(
+                Diagnostic::new(code, message, *span).with_primary_message("declared here").with_help(
+                    format!(
                         "pass `{}` an entity that names a{} `{}` of {world}",
                         offered.name,
                         if p.kind.starts_with(['A', 'E', 'I', 'O', 'U']) { "n" } else { "" },
                         p.kind
-                    ))
+                    ),
+                )
             }
         }
     }
@@ -260,17 +256,17 @@ fn match_signature(
     params: &[ParamDef],
     span: Span,
     offered: &[Signature],
-) -> Result<Signature, Mismatch> {
+) -> Result<Signature, Box<Mismatch>> {
     let declared = declared_signature(model, name, params);
     let same_name: Vec<Signature> = offered.iter().filter(|s| s.name == name).cloned().collect();
     if same_name.is_empty() {
         let mut offered = offered.to_vec();
         offered.sort();
         offered.dedup();
-        return Err(Mismatch::Unimplemented { what, declared, span, offered });
+        return Err(Box::new(Mismatch::Unimplemented { what, declared, span, offered }));
     }
     let Some(found) = same_name.iter().find(|s| s.params.len() == params.len()) else {
-        return Err(Mismatch::Arity { what, declared, span, offered: same_name });
+        return Err(Box::new(Mismatch::Arity { what, declared, span, offered: same_name }));
     };
     let bad: Vec<(usize, Span)> = params
         .iter()
@@ -282,37 +278,42 @@ fn match_signature(
     if bad.is_empty() {
         Ok(found.clone())
     } else {
-        Err(Mismatch::ParamKind { what, declared, span, offered: found.clone(), params: bad })
+        Err(Box::new(Mismatch::ParamKind { what, declared, span, offered: found.clone(), params: bad }))
     }
 }
 
 /// Check every skill and condition the catalog uses against what `world` implements, and every
 /// entity passed to them against the kinds the world takes. All mismatches at once.
-fn check_signatures<W: World + ?Sized>(model: &Model, catalog: &Catalog, world: &W) -> Result<(), BindingError> {
+fn check_signatures<W: World + ?Sized>(
+    model: &Model,
+    catalog: &Catalog,
+    world: &W,
+) -> Result<(), BindingError> {
     let implemented = world.implemented();
     let mut mismatches = Vec::new();
     let mut entity_mismatches = Vec::new();
     // (entity, kind) pairs already checked, so an entity used by many actions is reported once.
     let mut checked: BTreeSet<(EntityId, String)> = BTreeSet::new();
-    let mut check_args = |signature: &Signature, what: Declared, args: &[EntityId], out: &mut Vec<Mismatch>| {
-        for (param, &entity) in args.iter().enumerate() {
-            let Some(kind) = signature.params.get(param).map(|p| &p.kind) else { continue };
-            if !checked.insert((entity, kind.clone())) {
-                continue;
+    let mut check_args =
+        |signature: &Signature, what: Declared, args: &[EntityId], out: &mut Vec<Mismatch>| {
+            for (param, &entity) in args.iter().enumerate() {
+                let Some(kind) = signature.params.get(param).map(|p| &p.kind) else { continue };
+                if !checked.insert((entity, kind.clone())) {
+                    continue;
+                }
+                if let Err(reason) = world.check_argument(kind, entity) {
+                    let def = model.entity(entity);
+                    out.push(Mismatch::EntityKind {
+                        what,
+                        offered: signature.clone(),
+                        param,
+                        entity: def.name.clone(),
+                        span: def.span,
+                        reason,
+                    });
+                }
             }
-            if let Err(reason) = world.check_argument(kind, entity) {
-                let def = model.entity(entity);
-                out.push(Mismatch::EntityKind {
-                    what,
-                    offered: signature.clone(),
-                    param,
-                    entity: def.name.clone(),
-                    span: def.span,
-                    reason,
-                });
-            }
-        }
-    };
+        };
 
     let skills: BTreeSet<SkillId> = catalog.action_order.iter().map(|a| a.skill).collect();
     let mut skill_signatures = BTreeMap::new();
@@ -322,7 +323,7 @@ fn check_signatures<W: World + ?Sized>(model: &Model, catalog: &Catalog, world: 
             Ok(signature) => {
                 skill_signatures.insert(skill, signature);
             }
-            Err(mismatch) => mismatches.push(mismatch),
+            Err(mismatch) => mismatches.push(*mismatch),
         }
     }
     let conditions: BTreeSet<ConditionId> = catalog.atom_order.iter().map(|a| a.condition).collect();
@@ -340,7 +341,7 @@ fn check_signatures<W: World + ?Sized>(model: &Model, catalog: &Catalog, world: 
             Ok(signature) => {
                 condition_signatures.insert(condition, signature);
             }
-            Err(mismatch) => mismatches.push(mismatch),
+            Err(mismatch) => mismatches.push(*mismatch),
         }
     }
     for action in &catalog.action_order {
@@ -530,7 +531,10 @@ impl<W: World + ?Sized> Engine<W> {
         }
 
         if !unimplemented.is_empty() {
-            return Err(BindingError { world: world.description(), mismatches: unimplemented.into_values().collect() });
+            return Err(BindingError {
+                world: world.description(),
+                mismatches: unimplemented.into_values().collect(),
+            });
         }
         let action_count = actions.len();
         let atom_count = atoms.len();
@@ -610,6 +614,13 @@ impl<W: World + ?Sized> Engine<W> {
     /// Called at the start of every tick: reports conditions that changed (when tracing).
     pub(crate) fn begin_tick(&mut self, world: &W, trace: &mut dyn TraceSink) {
         self.running_polled = false;
+        self.trace_conditions(world, trace);
+    }
+
+    /// Report the conditions whose value differs from the last one reported (when tracing), as
+    /// of this tick: called when a tick begins and whenever a skill ends or is cancelled within
+    /// it, so a condition a skill made true is logged in the tick the policy first sees it.
+    fn trace_conditions(&mut self, world: &W, trace: &mut dyn TraceSink) {
         if !trace.enabled() {
             return;
         }
@@ -663,7 +674,8 @@ impl<W: World + ?Sized> Engine<W> {
                 self.failure_unanswered = true;
                 self.detector_hook(world, |detector, holds| detector.on_end(action, false, holds));
                 // Counted even without a trace: the summary says why skills failed.
-                let reason = self.actions[action as usize].skill.failure_reason().unwrap_or(NO_FAILURE_REASON);
+                let reason =
+                    self.actions[action as usize].skill.failure_reason().unwrap_or(NO_FAILURE_REASON);
                 *self.failure_reasons.entry((action, reason.to_string())).or_insert(0) += 1;
                 if trace.enabled() {
                     let bound = &self.actions[action as usize];
@@ -676,6 +688,9 @@ impl<W: World + ?Sized> Engine<W> {
                     });
                 }
             }
+        }
+        if status != Status::Running {
+            self.trace_conditions(world, trace);
         }
         status
     }
@@ -767,6 +782,7 @@ impl<W: World + ?Sized> Engine<W> {
                 reason: text,
             });
         }
+        self.trace_conditions(world, trace);
     }
 
     /// BT/HFSM halting: a skill that was running but whose node was not reached this tick.

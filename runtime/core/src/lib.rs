@@ -83,8 +83,8 @@ pub use engine::{BindingError, Declared, Mismatch, MissingImplementations, RunCo
 pub use skill::{ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World};
 pub use symbolic::{Scenario, ScenarioError, SymbolicWorld};
 pub use trace::{
-    failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome, RunSummary,
-    SkillCounts, TraceEvent, TraceSink,
+    failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome,
+    RunSummary, SkillCounts, TraceEvent, TraceSink,
 };
 
 use engine::{CancelReason, Catalog, Engine};
@@ -124,7 +124,8 @@ impl Policy<'_> {
 
 enum Executor {
     Bt(BtExecutor),
-    Fsm(FsmExecutor),
+    /// Boxed: the FSM executor's tables are several times the size of the others'.
+    Fsm(Box<FsmExecutor>),
     Hfsm(HfsmExecutor),
 }
 
@@ -158,7 +159,7 @@ impl<W: World> Session<W> {
         let mut catalog = Catalog::default();
         let executor = match policy {
             Policy::Bt(bt) => Executor::Bt(BtExecutor::new(FlatBt::new(bt, &mut catalog))),
-            Policy::Fsm(fsm) => Executor::Fsm(FsmExecutor::new(fsm, model, &mut catalog)),
+            Policy::Fsm(fsm) => Executor::Fsm(Box::new(FsmExecutor::new(fsm, model, &mut catalog))),
             Policy::Hfsm(hfsm) => Executor::Hfsm(HfsmExecutor::new(hfsm, &mut catalog)),
         };
         let goals = goal_atoms(policy, model);
@@ -289,7 +290,12 @@ pub fn run<W: World>(
 /// but it does not), and [`Outcome::StoppedByEmergency`] for a run that ends otherwise while
 /// the world's emergency stop is pressed. Chattering stays chattering: that is the policy's
 /// own doing, whatever the world does.
-fn final_outcome<W: World>(outcome: Outcome, reason: String, goal_holds: bool, world: &W) -> (Outcome, String) {
+fn final_outcome<W: World>(
+    outcome: Outcome,
+    reason: String,
+    goal_holds: bool,
+    world: &W,
+) -> (Outcome, String) {
     match outcome {
         Outcome::Success if goal_holds => (outcome, reason),
         Outcome::Chattering => (outcome, reason),

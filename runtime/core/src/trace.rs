@@ -33,8 +33,10 @@ pub enum TraceEvent<'a> {
         target: Cow<'a, str>,
         task: Cow<'a, str>,
     },
-    /// A condition the policy uses changed value since the previous tick (or its initial
-    /// value, at tick 0). Reported before the tick's executor step.
+    /// A condition the policy uses changed value since it was last reported (or its initial
+    /// value, at tick 0). Reported when a tick begins, and right after a skill ends or is
+    /// cancelled within a tick: a skill's effect is logged in the tick the policy first sees
+    /// it, before the next skill that tick starts.
     Condition {
         tick: u64,
         atom: Cow<'a, str>,
@@ -317,7 +319,11 @@ pub fn merge_failures<'a>(counts: impl IntoIterator<Item = &'a FailureCount>) ->
     }
     merged
         .into_iter()
-        .map(|((skill, reason), count)| FailureCount { skill: skill.to_string(), reason: reason.to_string(), count })
+        .map(|((skill, reason), count)| FailureCount {
+            skill: skill.to_string(),
+            reason: reason.to_string(),
+            count,
+        })
         .collect()
 }
 
@@ -327,7 +333,8 @@ pub fn failure_lines(failures: &[FailureCount]) -> Vec<String> {
     let mut index = 0;
     while index < failures.len() {
         let skill = &failures[index].skill;
-        let end = failures[index..].iter().position(|f| &f.skill != skill).map_or(failures.len(), |n| index + n);
+        let end =
+            failures[index..].iter().position(|f| &f.skill != skill).map_or(failures.len(), |n| index + n);
         let total: u64 = failures[index..end].iter().map(|f| f.count).sum();
         let reasons: Vec<String> =
             failures[index..end].iter().map(|f| format!("{} ×{}", f.reason, f.count)).collect();

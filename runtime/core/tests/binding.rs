@@ -83,7 +83,10 @@ fn the_papers_search_is_refused_by_a_world_with_only_search_of_o() {
     let at = |d: &policyc_syntax::Diagnostic| &text[d.primary.span.range()];
     assert_eq!(at(&diagnostics[0]), "Search");
     assert_eq!(at(&diagnostics[1]), "Found");
-    assert_eq!(diagnostics[0].help.as_deref(), Some("declare it as the per-object world implements it: `skill Search(o: Object)`"));
+    assert_eq!(
+        diagnostics[0].help.as_deref(),
+        Some("declare it as the per-object world implements it: `skill Search(o: Object)`")
+    );
 }
 
 #[test]
@@ -95,12 +98,15 @@ fn a_parameter_type_is_checked_through_its_supertypes() {
     let analysis = analyze(source);
     let bt = analysis.bts[0].as_ref().expect("a BT");
     let config = RunConfig { max_ticks: 3, ..RunConfig::default() };
-    let summary = run(&Policy::Bt(bt), &analysis.model, &mut PerObjectWorld::default(), &config, &mut NoTrace)
-        .expect("binds: Cube is an Object");
+    let summary =
+        run(&Policy::Bt(bt), &analysis.model, &mut PerObjectWorld::default(), &config, &mut NoTrace)
+            .expect("binds: Cube is an Object");
     assert_eq!(summary.ticks, 3);
 
     // A type that is not an Object does not fit, and the label is on the parameter.
-    let source = source.replace("type Cube: Object", "type Cube").replace("condition Found(o: Object)", "condition Found(o: Cube)");
+    let source = source
+        .replace("type Cube: Object", "type Cube")
+        .replace("condition Found(o: Object)", "condition Found(o: Cube)");
     let analysis = analyze(&source);
     let bt = analysis.bts[0].as_ref().expect("a BT");
     let error = run(&Policy::Bt(bt), &analysis.model, &mut PerObjectWorld::default(), &config, &mut NoTrace)
@@ -119,7 +125,10 @@ fn the_symbolic_world_implements_exactly_what_the_model_declares() {
     let mut world = SymbolicWorld::new(&analysis.model, &Scenario::default(), 0);
     assert_eq!(
         world.implemented(),
-        Implemented { skills: vec![Signature::new("Search", &[])], conditions: vec![Signature::new("Found", &[])] }
+        Implemented {
+            skills: vec![Signature::new("Search", &[])],
+            conditions: vec![Signature::new("Found", &[])]
+        }
     );
     let summary = run(&Policy::Bt(bt), &analysis.model, &mut world, &RunConfig::default(), &mut NoTrace)
         .expect("binds");

@@ -79,10 +79,13 @@ fn the_trace_shows_the_active_path_and_condition_changes() {
     assert_eq!(
         changes,
         vec![
-            (5, "RobotAt(cube)".to_string(), true),
-            (7, "InHand(cube)".to_string(), true),
-            (11, "RobotAt(cube)".to_string(), false),
-            (11, "RobotAt(delivery)".to_string(), true),
+            // Each in the tick its skill succeeded, the last one included.
+            (4, "RobotAt(cube)".to_string(), true),
+            (6, "InHand(cube)".to_string(), true),
+            (10, "RobotAt(cube)".to_string(), false),
+            (10, "RobotAt(delivery)".to_string(), true),
+            (12, "ObjectAt(cube, delivery)".to_string(), true),
+            (12, "InHand(cube)".to_string(), false),
         ]
     );
     assert!(matches!(trace.events.first(), Some(TraceEvent::Begin { .. })));

@@ -3,14 +3,19 @@
 //! reasons counted per skill even without a trace, and times printed without float noise.
 
 use policyc_runtime::{
-    round_time, FailureCount, JsonlTrace, NoTrace, Outcome, Policy, RunConfig, Scenario, SymbolicWorld, TraceEvent,
+    round_time, FailureCount, JsonlTrace, NoTrace, Outcome, Policy, RunConfig, Scenario, SymbolicWorld,
+    TraceEvent,
 };
 
 const RECHARGE: &str = "use moma\nentity cube: Object\nentity delivery: Location\n\
                         task FetchRecharge { always BatteryOk\n goal ObjectAt(cube, delivery) }\n";
 
 /// Run the task of `source` as `target` in the symbolic world under `scenario` (TOML).
-fn run(target: &str, scenario: &str, trace: &mut dyn policyc_runtime::TraceSink) -> policyc_runtime::RunSummary {
+fn run(
+    target: &str,
+    scenario: &str,
+    trace: &mut dyn policyc_runtime::TraceSink,
+) -> policyc_runtime::RunSummary {
     let analysis = policyc_sema::analyze("t.pol", RECHARGE, &policyc_sema::Stdlib, Default::default());
     assert!(!analysis.has_errors(), "{:?}", analysis.diagnostics);
     let model = &analysis.model;
@@ -43,7 +48,10 @@ fn failure_reasons_are_counted_per_skill_and_reason_without_a_trace() {
             [FailureCount { skill: "MoveTo(cube)".into(), reason: "path blocked".into(), count: 2 }],
             "{target}"
         );
-        assert_eq!(policyc_runtime::failure_lines(&summary.failures), ["MoveTo(cube): 2 failed — path blocked ×2"]);
+        assert_eq!(
+            policyc_runtime::failure_lines(&summary.failures),
+            ["MoveTo(cube): 2 failed — path blocked ×2"]
+        );
     }
 }
 
@@ -90,4 +98,36 @@ fn times_are_printed_rounded_to_the_microsecond() {
     };
     let json = serde_json::to_string(&tick).expect("serialises");
     assert!(json.contains("\"time\":0.3,"), "{json}");
+}
+
+/// A condition a skill made true is logged in the tick the skill succeeded, before the skill
+/// the policy starts next in that tick (it used to appear one tick late, after that start).
+/// (The seq-FSM checks no `RobotAt`, so its trace has no such condition.)
+#[test]
+fn a_skill_effect_is_logged_in_the_tick_it_is_observed() {
+    for target in ["bt", "fsm"] {
+        let mut trace = JsonlTrace::new(Vec::new());
+        let summary = run(target, "", &mut trace);
+        assert!(summary.is_success(), "{target}: {}", summary.reason);
+        let text = String::from_utf8(trace.finish().expect("in memory")).expect("UTF-8");
+        let events: Vec<serde_json::Value> =
+            text.lines().map(|line| serde_json::from_str(line).expect("JSON line")).collect();
+        let success = events
+            .iter()
+            .position(|e| e["event"] == "skill_success" && e["action"] == "MoveTo(cube)")
+            .expect("MoveTo(cube) succeeds");
+        let tick = &events[success]["tick"];
+        let next_start = success
+            + events[success..].iter().position(|e| e["event"] == "skill_start").expect("Pick(cube) starts");
+        assert_eq!(events[next_start]["action"], "Pick(cube)", "{target}");
+        assert_eq!(&events[next_start]["tick"], tick, "{target}: Pick starts in the same tick");
+        let effect = events[success..next_start]
+            .iter()
+            .find(|e| e["event"] == "condition" && e["atom"] == "RobotAt(cube)")
+            .unwrap_or_else(|| {
+                panic!("{target}: RobotAt(cube) logged between the success and Pick's start:\n{text}")
+            });
+        assert_eq!(effect["value"], true);
+        assert_eq!(&effect["tick"], tick, "{target}");
+    }
 }

@@ -2013,7 +2013,12 @@ impl World for SimWorld {
             (LOCATION, _) | (OBJECT, ObjectRef::Cube(_)) => Ok(()),
             (OBJECT, ObjectRef::Surface(s)) => {
                 let surface = &self.lab.spec.surfaces[s];
-                Err(format!("`{}` is a {} of {}, not a cube", surface.name, role_noun(surface.role), self.description()))
+                Err(format!(
+                    "`{}` is a {} of {}, not a cube",
+                    surface.name,
+                    role_noun(surface.role),
+                    self.description()
+                ))
             }
             (other, _) => Err(format!("{} has no kind `{other}`", self.description())),
         }

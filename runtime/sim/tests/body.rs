@@ -74,7 +74,7 @@ fn a_goal_occupied_longer_than_the_patience_fails_with_a_reason_after_the_patien
     assert_eq!(status, Status::Failure);
     assert_eq!(reason.as_deref(), Some("path blocked: the goal stayed occupied for 10 s"));
     let t = w.time();
-    assert!(t >= 10.9 && t < 12.0, "failed after the patience, at {t} s");
+    assert!((10.9..12.0).contains(&t), "failed after the patience, at {t} s");
 }
 
 #[test]

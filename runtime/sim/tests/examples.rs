@@ -255,13 +255,19 @@ fn the_papers_five_cube_tasks_search_once_for_every_marker_on_every_reactive_tar
             let what = format!("{file} {target} {scenario}");
             let (summary, world, _) = run_in_lab(&lab, &example, target, scenario, 0);
             assert!(summary.is_success(), "{what}: {:?} {}", summary.outcome, summary.reason);
-            let search = summary.skills.get("Search").unwrap_or_else(|| panic!("{what}: {:?}", summary.skills));
+            let search =
+                summary.skills.get("Search").unwrap_or_else(|| panic!("{what}: {:?}", summary.skills));
             assert_eq!((search.successes, search.failures), (1, 0), "{what}: one tour found every marker");
             assert!(world.all_found(), "{what}");
             let spec = &world.lab().spec;
             let delivery = spec.maybe_surface("delivery").expect("delivery");
             for c in 0..spec.cubes.len() {
-                assert_eq!(world.surface_under_cube(c), Some(delivery), "{what}: {} delivered", spec.cubes[c].name);
+                assert_eq!(
+                    world.surface_under_cube(c),
+                    Some(delivery),
+                    "{what}: {} delivered",
+                    spec.cubes[c].name
+                );
             }
             assert!(world.docked(), "{what}");
             if scenario == "battery-drain" {

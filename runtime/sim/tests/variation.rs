@@ -108,21 +108,26 @@ fn the_same_seed_twice_gives_the_same_bytes() {
     }
 }
 
-/// Digest and length of the traces of `examples/recharge.pol` at seed 0, recorded with
-/// `policyc run --trace` at commit a5cb4f9 — before seeded variation and the base's body.
+/// Digest and length of the traces of `examples/recharge.pol` at seed 0 with `randomize =
+/// false`: the paper's fixed episode. First recorded with `policyc run --trace` at commit
+/// a5cb4f9, before seeded variation and the base's body; re-recorded when the trace format
+/// changed (times rounded to the microsecond, the `end` summary with failure reasons, and
+/// conditions logged in the tick a skill's effect is observed), after checking that every
+/// skill start / success / failure / cancel, every FSM transition and the last tick and time
+/// of all twelve episodes are the same as in the a5cb4f9-format traces.
 const FIXED_EPISODES: &[(&str, &str, u64, usize)] = &[
-    ("nominal", "bt", 0xe1e4_a482_3544_4a55, 18795),
-    ("nominal", "fsm", 0x5a27_981b_cc58_286b, 17643),
-    ("nominal", "hfsm", 0x4429_639b_e1c1_b021, 18799),
-    ("battery-drain", "bt", 0x84b6_c613_c505_3ffa, 39143),
-    ("battery-drain", "fsm", 0xa36b_a9f5_1e9d_8078, 37714),
-    ("battery-drain", "hfsm", 0x5fd8_8400_3616_7516, 39147),
-    ("grasp-failure", "bt", 0xc397_4e83_9bff_a60b, 19990),
-    ("grasp-failure", "fsm", 0xd53b_3246_f54f_16bb, 18996),
-    ("grasp-failure", "hfsm", 0xd392_b2fe_a9e8_89d3, 19994),
-    ("cube-dropped", "bt", 0x1fa6_0dd1_4c14_c9be, 22631),
-    ("cube-dropped", "fsm", 0xa988_e118_1dca_bb3b, 34635),
-    ("cube-dropped", "hfsm", 0x6b25_2b8b_f824_b486, 22635),
+    ("nominal", "bt", 0x399b_83ea_82bb_9a8a, 18205),
+    ("nominal", "fsm", 0xc99a_7dcb_75de_ade6, 17053),
+    ("nominal", "hfsm", 0x71c0_6bd8_785d_55aa, 18209),
+    ("battery-drain", "bt", 0xee4c_9c0c_2531_31b8, 37615),
+    ("battery-drain", "fsm", 0x9c2c_7a4c_b573_36d6, 36186),
+    ("battery-drain", "hfsm", 0xd3d2_0d8a_13cc_8290, 37619),
+    ("grasp-failure", "bt", 0x7689_f30b_593e_bd29, 19429),
+    ("grasp-failure", "fsm", 0xe6d3_9530_cf95_dbd5, 18435),
+    ("grasp-failure", "hfsm", 0xcacc_319c_970d_68a5, 19433),
+    ("cube-dropped", "bt", 0xe961_d26b_553b_406c, 21957),
+    ("cube-dropped", "fsm", 0xee3a_6eb5_a56e_1bf0, 33510),
+    ("cube-dropped", "hfsm", 0x31bb_de0e_149f_da20, 21961),
 ];
 
 #[test]

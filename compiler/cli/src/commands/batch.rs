@@ -12,13 +12,13 @@
 use super::{analyze_for_task, expect_bt, options};
 use crate::commands::compile::Target;
 use crate::commands::run::{load_lab, load_scenario, parse_seconds, ChatterArg};
+use crate::evaluation::{parse_required_success, render, EpisodeRecord, Evaluation, RequiredSuccess};
 use crate::io::{write_atomically, write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_runtime::{NoTrace, Policy, RunConfig};
 use policyc_sim::episode::run_episode;
-use crate::evaluation::{parse_required_success, render, EpisodeRecord, Evaluation, RequiredSuccess};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -6,7 +6,9 @@
 //! Missing episodes (a shard that did not run) are a warning naming them; two different
 //! records of the same episode are an error, since the merged numbers could not be trusted.
 
-use crate::evaluation::{chart, merge_records, parse_required_success, ranges, render, Evaluation, RequiredSuccess};
+use crate::evaluation::{
+    chart, merge_records, parse_required_success, ranges, render, Evaluation, RequiredSuccess,
+};
 use crate::io::{read_source, write_atomically, write_output, CliError};
 use std::path::PathBuf;
 use std::process::ExitCode;

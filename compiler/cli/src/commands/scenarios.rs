@@ -7,14 +7,27 @@ use std::process::ExitCode;
 /// What each named scenario does, in [`policyc_sim::NAMED_SCENARIOS`] order (a unit test keeps
 /// the two lists equal).
 pub const SCENARIO_DESCRIPTIONS: &[(&str, &str)] = &[
-    ("nominal", "no disturbance"),
-    ("battery-drain", "the battery drops to 15% once the robot has carried a cube 0.5 m"),
-    ("cube-moved-after-done", "3 s after the cube rests on `delivery` a person puts it on `fetch_table2`"),
-    ("nav-blocked", "an obstacle blocks the target of the first MoveTo 1 s after it starts, for 8 s"),
-    ("grasp-failure", "the first grasp slips (Pick fails once)"),
-    ("cube-dropped", "the cube slips from the gripper after being carried 1 m, once"),
-    ("emergency", "the emergency stop is pressed at 6 s and released at 14 s"),
-    ("random-faults", "seeded: each grasp slips with p = 0.2; a carried cube drops after 1 m with p = 0.15"),
+    ("nominal", "nothing goes wrong"),
+    (
+        "battery-drain",
+        "the battery drops to 15 % after carrying 0.5 m (seed: level 9-18 %, after 0.25-1.5 m)",
+    ),
+    (
+        "cube-moved-after-done",
+        "3 s after `cube` rests on `delivery` a person puts it on `fetch_table2` (seed: wait 1.5-6 s, spot)",
+    ),
+    (
+        "nav-blocked",
+        "1 s into the first MoveTo an obstacle stands on its goal for 14 s (seed: delay, 7-24.5 s, size)",
+    ),
+    ("grasp-failure", "the first grasp slips (seed: how long the slip takes to show, 0.2-1.5 s)"),
+    ("cube-dropped", "the first carried cube slips from the gripper after 1 m (seed: after 0.5-2.5 m)"),
+    ("emergency", "the emergency stop is pressed at 6 s for 8 s (seed: at 3-9 s, for 4-12 s)"),
+    ("random-faults", "every grasp slips with p = 0.2, every carry drops with p = 0.15 (seed: which, where)"),
+    (
+        "person-crossing",
+        "a person walks across the room and back at 0.8 m/s from 2 s on (seed: path, start 0-6 s, speed)",
+    ),
 ];
 
 /// The list as printed: `name  description` lines, then where scenario files are described.
@@ -24,6 +37,7 @@ pub fn listing() -> String {
     for (name, description) in SCENARIO_DESCRIPTIONS {
         out += &format!("{name:<width$}  {description}\n");
     }
+    out += "every seed also varies the cube poses, the robot's start, perception misses and noise;\n";
     out += "or the path of a scenario TOML file (see the README, \"Scenario files\")\n";
     out
 }

@@ -82,10 +82,17 @@ pub fn svg(evaluation: &Evaluation, title: &str) -> Result<String, String> {
         for quarter in 0..=4 {
             let rate = quarter as f64 / 4.0;
             let y = rate_y(rate);
-            root.draw(&PathElement::new(vec![(LEFT, y), (plot_right, y)], RGBColor(225, 225, 225).stroke_width(1)))
-                .map_err(draw_error)?;
-            root.draw(&Text::new(format!("{:.0}%", rate * 100.0), (LEFT - 8, y), text_style(12, HPos::Right, VPos::Center)))
-                .map_err(draw_error)?;
+            root.draw(&PathElement::new(
+                vec![(LEFT, y), (plot_right, y)],
+                RGBColor(225, 225, 225).stroke_width(1),
+            ))
+            .map_err(draw_error)?;
+            root.draw(&Text::new(
+                format!("{:.0}%", rate * 100.0),
+                (LEFT - 8, y),
+                text_style(12, HPos::Right, VPos::Center),
+            ))
+            .map_err(draw_error)?;
         }
         for (index, cell) in cells.iter().enumerate() {
             let x = centre(index);
@@ -118,10 +125,17 @@ pub fn svg(evaluation: &Evaluation, title: &str) -> Result<String, String> {
         for step in 0..=4 {
             let t = max_time * step as f64 / 4.0;
             let y = time_y(t);
-            root.draw(&PathElement::new(vec![(LEFT, y), (plot_right, y)], RGBColor(225, 225, 225).stroke_width(1)))
-                .map_err(draw_error)?;
-            root.draw(&Text::new(format!("{t:.0} s"), (LEFT - 8, y), text_style(12, HPos::Right, VPos::Center)))
-                .map_err(draw_error)?;
+            root.draw(&PathElement::new(
+                vec![(LEFT, y), (plot_right, y)],
+                RGBColor(225, 225, 225).stroke_width(1),
+            ))
+            .map_err(draw_error)?;
+            root.draw(&Text::new(
+                format!("{t:.0} s"),
+                (LEFT - 8, y),
+                text_style(12, HPos::Right, VPos::Center),
+            ))
+            .map_err(draw_error)?;
         }
         for (index, cell) in cells.iter().enumerate() {
             let Some((&first, &last)) = cell.times.first().zip(cell.times.last()) else { continue };
@@ -130,21 +144,31 @@ pub fn svg(evaluation: &Evaluation, title: &str) -> Result<String, String> {
             let line = colour.stroke_width(1);
             let (q1, median, q3) =
                 (quantile(&cell.times, 0.25), quantile(&cell.times, 0.5), quantile(&cell.times, 0.75));
-            root.draw(&PathElement::new(vec![(x, time_y(first)), (x, time_y(q1))], line)).map_err(draw_error)?;
-            root.draw(&PathElement::new(vec![(x, time_y(q3)), (x, time_y(last))], line)).map_err(draw_error)?;
+            root.draw(&PathElement::new(vec![(x, time_y(first)), (x, time_y(q1))], line))
+                .map_err(draw_error)?;
+            root.draw(&PathElement::new(vec![(x, time_y(q3)), (x, time_y(last))], line))
+                .map_err(draw_error)?;
             for t in [first, last] {
                 root.draw(&PathElement::new(vec![(x - 6, time_y(t)), (x + 6, time_y(t))], line))
                     .map_err(draw_error)?;
             }
-            root.draw(&Rectangle::new([(x - 18, time_y(q3)), (x + 18, time_y(q1))], colour.mix(0.2).filled()))
+            root.draw(&Rectangle::new(
+                [(x - 18, time_y(q3)), (x + 18, time_y(q1))],
+                colour.mix(0.2).filled(),
+            ))
+            .map_err(draw_error)?;
+            root.draw(&Rectangle::new([(x - 18, time_y(q3)), (x + 18, time_y(q1))], line))
                 .map_err(draw_error)?;
-            root.draw(&Rectangle::new([(x - 18, time_y(q3)), (x + 18, time_y(q1))], line)).map_err(draw_error)?;
-            root.draw(&PathElement::new(vec![(x - 18, time_y(median)), (x + 18, time_y(median))], colour.stroke_width(3)))
-                .map_err(draw_error)?;
+            root.draw(&PathElement::new(
+                vec![(x - 18, time_y(median)), (x + 18, time_y(median))],
+                colour.stroke_width(3),
+            ))
+            .map_err(draw_error)?;
             // Dots beside the box, spread over a few columns so equal times stay visible.
             for (episode, &t) in cell.times.iter().enumerate() {
                 let dx = 26 + 4 * (episode % 5) as i32;
-                root.draw(&Circle::new((x + dx, time_y(t)), 2, colour.mix(0.6).filled())).map_err(draw_error)?;
+                root.draw(&Circle::new((x + dx, time_y(t)), 2, colour.mix(0.6).filled()))
+                    .map_err(draw_error)?;
             }
             draw_cell_label(&root, cell, x, TIME_BOTTOM + 8)?;
         }

@@ -348,7 +348,9 @@ impl RequiredSuccess {
     fn rate_for(&self, target: &str) -> Option<f64> {
         match self {
             RequiredSuccess::Reactive(rate) => REACTIVE_TARGETS.contains(&target).then_some(*rate),
-            RequiredSuccess::PerTarget(rates) => rates.iter().find(|(t, _)| t == target).map(|(_, rate)| *rate),
+            RequiredSuccess::PerTarget(rates) => {
+                rates.iter().find(|(t, _)| t == target).map(|(_, rate)| *rate)
+            }
         }
     }
 

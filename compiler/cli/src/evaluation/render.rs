@@ -67,7 +67,13 @@ pub fn table(evaluation: &Evaluation) -> String {
         for pair in &evaluation.paired {
             out += &format!(
                 "  {:<22} {} only {}, {} only {}, both {}, of {} seeds\n",
-                pair.scenario, pair.first, pair.first_only, pair.second, pair.second_only, pair.both, pair.pairs
+                pair.scenario,
+                pair.first,
+                pair.first_only,
+                pair.second,
+                pair.second_only,
+                pair.both,
+                pair.pairs
             );
         }
     }

@@ -27,7 +27,11 @@ fn record(k: u64, target: &str, scenario: &str, seed: u64, outcome: Outcome, tim
         failures: if outcome == Outcome::Success && time <= 20.0 {
             Vec::new()
         } else {
-            vec![FailureCount { skill: "Pick(cube)".to_string(), reason: "grasp slipped".to_string(), count: 1 }]
+            vec![FailureCount {
+                skill: "Pick(cube)".to_string(),
+                reason: "grasp slipped".to_string(),
+                count: 1,
+            }]
         },
     }
 }
@@ -48,7 +52,14 @@ fn batch() -> Vec<EpisodeRecord> {
         let scenario_index = u64::from(scenario != "nominal");
         for episode in 0..3 {
             let seed = 7 + scenario_index * 3 + episode;
-            records.push(record(k, target, scenario, seed, outcomes[episode as usize], times[episode as usize]));
+            records.push(record(
+                k,
+                target,
+                scenario,
+                seed,
+                outcomes[episode as usize],
+                times[episode as usize],
+            ));
             k += 1;
         }
     }
@@ -98,7 +109,8 @@ fn merging_shards_in_any_order_gives_the_records_of_one_run() {
 #[test]
 fn missing_and_conflicting_episodes_are_reported() {
     let records = batch();
-    let some: Vec<EpisodeRecord> = records.iter().filter(|r| ![3, 4, 9].contains(&r.episode)).cloned().collect();
+    let some: Vec<EpisodeRecord> =
+        records.iter().filter(|r| ![3, 4, 9].contains(&r.episode)).cloned().collect();
     let mut changed = records[0].clone();
     changed.sim_time = 99.0;
     let files = vec![("a.jsonl".to_string(), jsonl(&some)), ("b.jsonl".to_string(), jsonl(&[changed]))];
@@ -133,7 +145,10 @@ fn paired_comparison_counts_what_one_target_solved_and_the_other_did_not() {
 fn required_success_names_the_cells_below_it() {
     let evaluation = Evaluation::of(&batch());
     let strict = parse_required_success("0.99").expect("a rate");
-    assert_eq!(strict.cells_below(&evaluation), ["fsm × grasp-failure: 1/3 = 33.3% is below the required 99.0%"]);
+    assert_eq!(
+        strict.cells_below(&evaluation),
+        ["fsm × grasp-failure: 1/3 = 33.3% is below the required 99.0%"]
+    );
     assert!(parse_required_success("0.0").expect("a rate").cells_below(&evaluation).is_empty());
     let per_target = parse_required_success("bt=1.0, fsm=0.3").expect("per target");
     assert!(per_target.cells_below(&evaluation).is_empty());
