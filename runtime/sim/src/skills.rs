@@ -102,10 +102,13 @@ fn early(reason: Result<(), String>) -> Option<String> {
 /// Drive to where the robot works at the target (a table's or station's working side; for
 /// a cube, the side of the table it lies on, facing it), around obstacles.
 ///
-/// It always ends: a goal that something occupies is waited for with bounded patience
-/// ([`GOAL_PATIENCE`], re-trying every [`RETRY_SECONDS`], as Nav2's wait recovery does) before
-/// it fails with "path blocked: the goal stayed occupied"; a drive that makes no progress for
-/// [`STALL_SECONDS`] (the body is stuck, the path leads nowhere) fails with "stalled".
+/// It always ends: a goal that something occupies, or a path that an obstacle or a person
+/// blocks (the robot boxed in by an obstacle that appeared beside it), is waited for with
+/// bounded patience ([`GOAL_PATIENCE`], re-trying every [`RETRY_SECONDS`], as Nav2's wait
+/// recovery does) before it fails with "path blocked: the goal stayed occupied for 10 s" or
+/// "path blocked: no free path for 10 s"; a path that only fixed bodies block fails at once;
+/// a drive that makes no progress for [`STALL_SECONDS`] (the body is stuck, the path leads
+/// nowhere) fails with "stalled".
 #[derive(Debug)]
 pub struct MoveTo {
     run: Run,
@@ -134,6 +137,9 @@ pub const STALL_SECONDS: f64 = 5.0;
 pub const PROGRESS_DISTANCE: f64 = 0.05;
 pub const PROGRESS_YAW: f64 = 0.1;
 
+/// The planner's reason when no path leads to the goal (`nav::NavGrid::plan`).
+const NO_PATH: &str = "path blocked";
+
 /// The planner's reason for a goal something stands on (`nav::NavGrid::plan`).
 fn goal_occupied(reason: &str) -> bool {
     reason.contains("goal is occupied")
@@ -161,17 +167,25 @@ impl MoveTo {
         world.begin_navigation(goal, self.profile)
     }
 
-    /// An occupied goal: wait for it (until the patience runs out); anything else fails.
+    /// An occupied goal, or a path an obstacle or a person blocks: wait for it (until the
+    /// patience runs out); anything else fails.
     fn blocked(&mut self, world: &mut SimWorld, reason: String) -> Status {
         world.stop_base();
         let now = world_time(world);
-        if goal_occupied(&reason) {
+        let wait = if goal_occupied(&reason) {
+            Some(("the goal is occupied", "the goal stayed occupied"))
+        } else if reason == NO_PATH && world.has_passing_bodies() {
+            Some(("something blocks the way", "no free path"))
+        } else {
+            None
+        };
+        if let Some((why, gave_up)) = wait {
             let give_up = match self.waiting {
                 Some((give_up, _)) => give_up,
                 None => {
                     world.record(
                         EventKind::Note,
-                        format!("{}: the goal is occupied; waiting up to {GOAL_PATIENCE} s", self.run.label),
+                        format!("{}: {why}; waiting up to {GOAL_PATIENCE} s", self.run.label),
                     );
                     now + GOAL_PATIENCE
                 }
@@ -181,9 +195,7 @@ impl MoveTo {
                 return Status::Running;
             }
             self.waiting = None;
-            return self
-                .run
-                .fail(world, format!("path blocked: the goal stayed occupied for {GOAL_PATIENCE} s"));
+            return self.run.fail(world, format!("path blocked: {gave_up} for {GOAL_PATIENCE} s"));
         }
         self.waiting = None;
         self.run.fail(world, reason)
@@ -240,7 +252,7 @@ impl Skill<SimWorld> for MoveTo {
                 return self.blocked(world, reason);
             }
             self.waiting = None;
-            world.record(EventKind::Note, format!("{}: the goal is free again", self.run.label));
+            world.record(EventKind::Note, format!("{}: the way is free again", self.run.label));
         }
         match world.navigation() {
             NavStatus::Moving => {
@@ -581,7 +593,7 @@ const INSPECT_SECONDS: f64 = 0.5;
 /// Visit the fetch tables' viewpoints (nearest first), look at each with the wrist camera,
 /// and stop when the targets' markers are seen (markers of other cubes seen on the way are
 /// found too). `Search(o)` targets one cube; the paper's parameterless `Search` every cube the
-/// policy names. Fails with "marker not found" after the last viewpoint.
+/// policy names. Fails with "marker not found" ("markers not found") after the last viewpoint.
 #[derive(Debug)]
 pub struct Search {
     run: Run,
@@ -624,8 +636,10 @@ impl Search {
         self.targets.iter().all(|&c| world.found(ObjectRef::Cube(c)))
     }
 
-    /// "marker not found", naming the cubes still unseen when several were looked for.
-    fn not_found(&self, world: &SimWorld) -> String {
+    /// "marker not found" (one target) or "markers not found" (several): a fixed reason, so
+    /// summaries and batch records count Search failures as one kind. The cubes still unseen
+    /// are named in the world's event log (`--plot`), not in the reason.
+    fn not_found(&self, world: &mut SimWorld) -> String {
         if self.targets.len() <= 1 {
             return "marker not found".to_string();
         }
@@ -635,7 +649,8 @@ impl Search {
             .filter(|&&c| !world.found(ObjectRef::Cube(c)))
             .map(|&c| format!("`{}`", world.object_name(ObjectRef::Cube(c))))
             .collect();
-        format!("markers of {} not found", missing.join(", "))
+        world.record(EventKind::Note, format!("Search: not seen: {}", missing.join(", ")));
+        "markers not found".to_string()
     }
 }
 

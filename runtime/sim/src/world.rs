@@ -77,6 +77,10 @@ pub const RANGE_NOISE: f64 = 0.3;
 /// Seeded variation: the base stops up to this far (m, and a fifth of it in rad) from its
 /// goal pose — well inside `RobotAt`'s tolerance.
 pub const ARRIVAL_NOISE: f64 = 0.015;
+/// How far inside the arm's reach a seeded cube spot must be from the pose the robot picks it
+/// from: more than the arrival noise can move the shoulder away (√2 × [`ARRIVAL_NOISE`], plus
+/// the yaw noise's share at full reach).
+const REACH_MARGIN: f64 = 0.03;
 
 /// A cube rests when it moves slower than this (m/s, rad/s).
 const REST_LINEAR: f32 = 0.05;
@@ -646,6 +650,16 @@ impl SimWorld {
                 match self.surface_under_cube(c) {
                     Some(s) => Ok(self.lab.pose_facing_on_surface(s, self.cube_point(c))),
                     None if self.cube_on_floor(c) => Ok(self.lab.pose_facing_on_floor(self.cube_point(c))),
+                    // At rest neither on a top nor on the floor (it slipped onto the base's
+                    // rim, or leans against a station) but within the arm's reach from where
+                    // the base stands still: the robot works at it from here. (A cube still
+                    // falling has no pose yet: MoveTo waits for it to land.)
+                    None if !matches!(self.robot.base, Base::Driving(_))
+                        && self.cube_resting(c)
+                        && self.within_reach(self.cube_position(c)) =>
+                    {
+                        Ok(self.robot.pose)
+                    }
                     None => Err(format!(
                         "`{}` is not lying anywhere the robot can reach",
                         self.lab.spec.cubes[c].name
@@ -1158,6 +1172,12 @@ impl SimWorld {
             out.push(TemporaryObstacle { footprint: Footprint::new(p, Point::new(size, size), 0.0) });
         }
         out
+    }
+
+    /// Is anything in the room that will go away (an obstacle, a person)? A path it blocks is
+    /// worth waiting for; one that only fixed bodies and floor cubes block is not.
+    pub(crate) fn has_passing_bodies(&self) -> bool {
+        !self.obstacles.is_empty() || self.persons.iter().any(|p| p.collider.is_some())
     }
 
     /// Temporary things the base's body cannot push: obstacles and people.
@@ -1854,8 +1874,12 @@ fn draw_spot_on(
     for _ in 0..24 {
         let p = s.footprint.to_world(Point::new(uniform(rng, -hx, hx), uniform(rng, -hy, hy)));
         let stand = lab.pose_facing_on_surface(surface, p);
-        // A little inside the reach, so arrival noise cannot put it out of reach.
-        let inner = [p.x + (p.x - stand.x).signum() * 0.03, p.y, s.height + size / 2.0];
+        // A little inside the reach, so arrival noise cannot put it out of reach: the same
+        // check for a point further from the stand, by more than the noise can add (in any
+        // direction of the floor: the stand faces the table along x or along y).
+        let away = (p - stand.position()).try_normalize(1e-9).unwrap_or_else(|| Point::new(1.0, 0.0));
+        let far = p + away * REACH_MARGIN;
+        let inner = [far.x, far.y, s.height + size / 2.0];
         let clear = others.iter().all(|o| (*o - p).norm() > size * 3.0);
         if clear && reach_from(&stand, [p.x, p.y, s.height + size / 2.0]) && reach_from(&stand, inner) {
             return Some(p);
@@ -2175,6 +2199,33 @@ mod tests {
                 assert!(reach_from(&stand, world.cube_position(c)), "seed {seed}: cube {c} out of reach");
             }
             assert!(world.lab.grid.fits(world.robot_pose().position(), &[]), "seed {seed}");
+        }
+    }
+
+    /// Wherever the arrival noise stops the base around the pose it picks a cube from, the
+    /// cube is within reach (seed 29 of `battery-drain` drew cube1 at the far edge of its
+    /// table, 0.899 m from the shoulder: 1.4 cm short of the pose, Pick failed "out of reach"
+    /// on every tick until the tick limit).
+    #[test]
+    fn a_seeded_cube_stays_within_reach_of_every_noisy_arrival() {
+        let lab = Lab::default_lab().expect("lab");
+        let n = ARRIVAL_NOISE;
+        for seed in 0..300 {
+            let world = SimWorld::new(lab.clone(), &Scenario::nominal(), seed).expect("world");
+            for c in 0..world.cubes.len() {
+                let s = world.surface_under_cube(c).expect("on a table");
+                let stand = world.lab.pose_facing_on_surface(s, world.cube_point(c));
+                for (dx, dy, dyaw) in
+                    [(-n, -n, -n), (-n, n, n), (n, -n, n), (n, n, -n), (-n, 0.0, 0.0), (0.0, -n, 0.0)]
+                {
+                    let arrived = Pose2::new(stand.x + dx, stand.y + dy, stand.yaw + dyaw / 5.0);
+                    assert!(
+                        reach_from(&arrived, world.cube_position(c)),
+                        "seed {seed}: cube {c} at {:?} out of reach from {arrived:?}",
+                        world.cube_position(c)
+                    );
+                }
+            }
         }
     }
 }

@@ -99,3 +99,29 @@ fn the_person_crossing_scenario_walks_a_seeded_path_and_leaves() {
     }
     assert_eq!(starts.len(), 4, "each seed its own path: {starts:?}");
 }
+
+/// `nav-blocked` with seed 608 put the obstacle on the goal of the first MoveTo after the
+/// robot had arrived there: the robot stood inside it, every plan failed at once with "path
+/// blocked", and the BT restarted MoveTo(delivery) on each of 173 ticks. A way blocked by an
+/// obstacle is waited for like an occupied goal: the next MoveTo runs until the obstacle
+/// leaves, then drives.
+#[test]
+fn a_robot_boxed_in_by_an_obstacle_waits_for_it_to_leave() {
+    let mut w = world(
+        "randomize = false\n[[disturbance]]\nkind = \"block-target\"\ndelay = 6.0\nduration = 5.0\nsize = 0.6\n",
+    );
+    let table = w.bind_names(&["fetch_table2"]).expect("bind");
+    let (status, reason) = run_skill(&mut w, "MoveTo", &table, 60.0);
+    assert_eq!(status, Status::Success, "{reason:?}");
+    let arrived = w.time();
+    assert!(arrived < 6.0, "arrived before the obstacle appears: {arrived}");
+    while w.time() < 6.5 {
+        w.advance();
+    }
+    let delivery = w.bind_names(&["delivery"]).expect("bind");
+    let (status, reason) = run_skill(&mut w, "MoveTo", &delivery, 60.0);
+    assert_eq!(status, Status::Success, "{reason:?}");
+    let texts: Vec<&str> = w.recorder().events.iter().map(|e| e.text.as_str()).collect();
+    assert!(texts.iter().any(|t| t.contains("something blocks the way; waiting")), "{texts:?}");
+    assert!(w.time() > 11.0, "it drove once the obstacle left (at 11 s), arriving at {}", w.time());
+}

@@ -267,13 +267,16 @@ fn the_documented_scenario_file_parses_and_fits_the_lab() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/every-disturbance.toml");
     let source = std::fs::read_to_string(path).expect("the file is there");
     let scenario = Scenario::from_toml(&source, "every-disturbance.toml").expect("valid");
-    assert_eq!(scenario.disturbances.len(), 6);
+    assert_eq!(scenario.disturbances.len(), 7);
     let kinds: Vec<String> = scenario
         .disturbances
         .iter()
         .map(|d| format!("{:?}", d.disturbance).split([' ', '{']).next().unwrap_or("").to_string())
         .collect();
-    assert_eq!(kinds, ["BlockTarget", "GraspSlip", "DropCube", "BatteryLevel", "MoveCube", "Emergency"]);
+    assert_eq!(
+        kinds,
+        ["BlockTarget", "GraspSlip", "DropCube", "BatteryLevel", "MoveCube", "Emergency", "Person"]
+    );
     SimWorld::new(Lab::default_lab().expect("lab"), &scenario, 0).expect("its names are the lab's");
 }
 

@@ -34,13 +34,23 @@ fn failures(trace: &MemoryTrace) -> Vec<(String, String)> {
 }
 
 fn run(scenario: &Scenario, seed: u64) -> (policyc_runtime::RunSummary, Vec<(String, String)>) {
+    run_target(scenario, seed, false)
+}
+
+/// Run the BT, or with `fsm` the fault-tolerant FSM.
+fn run_target(
+    scenario: &Scenario,
+    seed: u64,
+    fsm: bool,
+) -> (policyc_runtime::RunSummary, Vec<(String, String)>) {
     let (model, bt) = five_cubes_recharge();
+    let lowered = policyc_ir::lower::lower_fsm(&bt, &model);
+    let policy = if fsm { Policy::Fsm(&lowered) } else { Policy::Bt(&bt) };
     let lab = Lab::default_lab().expect("lab");
     // `policyc run`'s default budget: 900 s.
     let config = RunConfig { max_ticks: policyc_sim::ticks_for(900.0), ..RunConfig::default() };
     let mut trace = MemoryTrace::default();
-    let episode =
-        run_episode(&Policy::Bt(&bt), &model, lab, scenario, seed, &config, &mut trace).expect("runs");
+    let episode = run_episode(&policy, &model, lab, scenario, seed, &config, &mut trace).expect("runs");
     (episode.summary, failures(&trace))
 }
 
@@ -68,4 +78,18 @@ fn random_faults_with_variation_never_runs_a_bt_to_the_tick_limit() {
             summary.reason
         );
     }
+}
+
+/// Seed 1472 of `random-faults` (found in a 200-episode batch): `cube4` slipped from the gripper
+/// onto the rim of the base, in front of the arm. It lay neither on a top nor on the floor, so
+/// `MoveTo(cube4)` failed at once with "not lying anywhere the robot can reach" and the FSM
+/// restarted it 7,707 times until the tick limit. A cube within reach from where the base
+/// stands is worked at from there: the FSM picks it up and delivers all five.
+#[test]
+fn a_cube_that_slipped_onto_the_base_is_picked_from_where_the_robot_stands() {
+    let scenario = Scenario::named("random-faults").expect("named");
+    let (summary, failures) = run_target(&scenario, 1472, true);
+    assert!(summary.is_success(), "{:?}: {}; {} failures", summary.outcome, summary.reason, failures.len());
+    let lying_nowhere = failures.iter().filter(|(_, reason)| reason.contains("not lying anywhere")).count();
+    assert_eq!(lying_nowhere, 0, "{failures:?}");
 }

@@ -32,16 +32,9 @@ pub struct RunArgs {
     /// physics), or a world TOML file.
     #[arg(long, default_value = "lab")]
     pub world: String,
-    /// A scenario by name, a scenario TOML file, or `help` to list the named ones:
-    /// nominal: no disturbance;
-    /// battery-drain: the battery drops to 15% once a cube has been carried 0.5 m;
-    /// cube-moved-after-done: 3 s after delivery a person moves the cube back;
-    /// nav-blocked: an obstacle blocks the first MoveTo's target for 8 s;
-    /// grasp-failure: the first grasp slips;
-    /// cube-dropped: the carried cube slips from the gripper once;
-    /// emergency: the emergency stop is pressed from 6 s to 14 s;
-    /// random-faults: seeded random grasp slips (p 0.2) and drops (p 0.15).
-    #[arg(long, default_value = "nominal", verbatim_doc_comment)]
+    /// A scenario by name, a scenario TOML file, or `help` to list the named ones. (The long
+    /// help lists every named scenario, from the same table as `policyc scenarios`.)
+    #[arg(long, default_value = "nominal", long_help = super::scenarios::help_text())]
     pub scenario: String,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,

@@ -42,6 +42,17 @@ pub fn listing() -> String {
     out
 }
 
+/// `run --help`'s text for `--scenario`: one line per named scenario.
+pub fn help_text() -> String {
+    let mut out =
+        String::from("A scenario by name, a scenario TOML file, or `help` to list the named ones:\n");
+    for (name, description) in SCENARIO_DESCRIPTIONS {
+        out += &format!("{name}: {description}\n");
+    }
+    out += "Every seed also varies the cube poses, the robot's start, perception misses and noise.";
+    out
+}
+
 pub fn run() -> Result<ExitCode, CliError> {
     write_output(None, &listing())?;
     Ok(ExitCode::SUCCESS)
@@ -57,6 +68,7 @@ mod tests {
         assert_eq!(described, policyc_sim::NAMED_SCENARIOS);
         for (name, _) in SCENARIO_DESCRIPTIONS {
             assert!(policyc_sim::Scenario::named(name).is_some(), "{name} is a built-in scenario");
+            assert!(help_text().contains(&format!("\n{name}: ")), "`run --help` lists {name}");
         }
     }
 }
