@@ -82,12 +82,6 @@ impl<'a> StateTable<'a> {
     }
 }
 
-/// The achievers (body actions of its children, in order) of a Fallback node after the first
-/// one, its primary.
-fn later_achievers(bt: &Bt, fallback: NodeId) -> impl Iterator<Item = NodeId> + '_ {
-    bt.node(fallback).children.iter().filter_map(|&c| body_action(bt, c)).skip(1)
-}
-
 /// The alternatives of `action` when it is a Fallback's primary achiever (the Fallback's later
 /// achievers), else none. Found from the node up (its Fallback is its parent, or its parent
 /// Sequence's parent), so no pass over the whole tree is needed.
@@ -208,7 +202,11 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
     // States, in output order: each step followed by its alternatives, then connected states.
     let mut steps: Vec<StateId> = Vec::new();
     let mut alternative_chain: HashMap<StateId, Vec<StateId>> = HashMap::default();
-    let mut add_with_alternatives = |table: &mut StateTable, kind: StateKind, node: NodeId| -> StateId {
+    let add_with_alternatives = |table: &mut StateTable,
+                                 alternative_chain: &mut HashMap<StateId, Vec<StateId>>,
+                                 kind: StateKind,
+                                 node: NodeId|
+     -> StateId {
         let id = table.add(kind, node);
         let mut chain = Vec::new();
         let mut primary = id;
@@ -225,7 +223,12 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
     };
     for (index, &node) in plan.steps.iter().enumerate() {
         let Some(action) = action_of(bt, node) else { continue };
-        let id = add_with_alternatives(&mut table, StateKind::Step { action: action.clone(), index }, node);
+        let id = add_with_alternatives(
+            &mut table,
+            &mut alternative_chain,
+            StateKind::Step { action: action.clone(), index },
+            node,
+        );
         steps.push(id);
     }
     // Recovery steps: actions the BT can tick that the nominal run never reached (a chattering
@@ -243,18 +246,24 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
     for goal in bt.goals.iter().filter(|g| g.kind == GoalKind::Always) {
         bt.descendants(goal.subtree).into_iter().for_each(|node| cover(&mut covered, node));
     }
+    // A state's alternatives (its Fallback's later achievers) run from that state. Only a
+    // primary that has a state covers them: when the BT can never reach the primary (fuzzing
+    // found a pre-condition's Fallback whose first achiever needs a condition that an earlier
+    // branch already tests false), a later achiever the BT does tick is a step of its own.
+    let cover_alternatives = |covered: &mut [bool],
+                              chains: &HashMap<StateId, Vec<StateId>>,
+                              table: &StateTable,
+                              state: StateId| {
+        for &alt in chains.get(&state).map(Vec::as_slice).unwrap_or(&[]) {
+            cover(covered, table.states[alt.index()].bt_node);
+        }
+    };
+    for &step in &steps {
+        cover_alternatives(&mut covered, &alternative_chain, &table, step);
+    }
     for (index, node) in bt.nodes.iter().enumerate() {
         let id = NodeId(index as u32);
-        let action = match &node.kind {
-            NodeKind::Action(action) => action,
-            // A Fallback's later achievers run as alternatives: they come after it in
-            // pre-order, so covering them here is in time.
-            NodeKind::Fallback => {
-                later_achievers(bt, id).for_each(|node| cover(&mut covered, node));
-                continue;
-            }
-            _ => continue,
-        };
+        let NodeKind::Action(action) = &node.kind else { continue };
         if covered[index] {
             continue;
         }
@@ -262,7 +271,9 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
             continue;
         }
         let kind = StateKind::Step { action: action.clone(), index: steps.len() };
-        let state = add_with_alternatives(&mut table, kind, id);
+        let state = add_with_alternatives(&mut table, &mut alternative_chain, kind, id);
+        // Its alternatives come after it in pre-order: covered in time.
+        cover_alternatives(&mut covered, &alternative_chain, &table, state);
         steps.push(state);
     }
     // Connected states: the reachable actions of each `always` goal's subtree, in goal order.
@@ -275,7 +286,7 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
                 continue;
             }
             let kind = StateKind::Connected { action: action.clone(), goal: goal.atom.clone(), priority };
-            let id = add_with_alternatives(&mut table, kind, node);
+            let id = add_with_alternatives(&mut table, &mut alternative_chain, kind, node);
             connected.push((id, priority));
         }
     }
