@@ -3,29 +3,9 @@
 //! arity, wrong argument kind, unknown condition), all of them listed at once, every
 //! `--message-format`, and the paper's parameterless Search accepted by the lab.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn policyc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_policyc"))
-        .args(args)
-        .current_dir(root())
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("the policyc binary starts")
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
+mod common;
+use common::{policyc, stderr, stdout};
+use std::path::PathBuf;
 
 /// Write `source` to a fresh temporary directory; returns (dir, file).
 fn policy_file(name: &str, source: &str) -> (PathBuf, String) {
