@@ -551,16 +551,7 @@ fn every_named_scenario_is_listed_by_scenarios_and_run_help() {
     let help = policyc(&["run", "--help"]);
     let via_run = policyc(&["run", "examples/fetch.pol", "--target", "bt", "--scenario", "help"]);
     assert_eq!(stdout(&via_run), stdout(&list));
-    for name in [
-        "nominal",
-        "battery-drain",
-        "cube-moved-after-done",
-        "nav-blocked",
-        "grasp-failure",
-        "cube-dropped",
-        "emergency",
-        "random-faults",
-    ] {
+    for name in policyc_sim::NAMED_SCENARIOS {
         assert!(stdout(&list).lines().any(|line| line.starts_with(name)), "{name}: {}", stdout(&list));
         assert!(stdout(&help).contains(&format!("{name}:")), "run --help lists {name}");
     }
