@@ -3,6 +3,7 @@
 //! the sequential FSM and the HFSM, the paper's metrics, graph edit distance, and emitters.
 
 pub mod bt;
+pub mod diff;
 pub mod effects;
 pub mod emit;
 pub mod fsm;
