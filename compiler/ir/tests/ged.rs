@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{fetch_case, five_cubes_case, Step};
+use common::{fetch_case, five_cubes_case, five_cubes_per_object_case, Step};
 use policyc_ir::ged::{brute_force_ged, edit_script, ged, mapping_cost, GedOptions, Graph};
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 
@@ -174,6 +174,54 @@ fn largest_pair_of_the_paper_is_26_and_proved_at_the_root() {
     }
 }
 
+/// The paper's largest HFSMs (Experiment 4, 80/242 vs 83/251 nodes/edges, and the per-object
+/// policies, 92/278 vs 95/287): adding the recharge Fallback as the root's first child costs 14
+/// (3 nodes, 10 edges, and the root's entry edge moved), and that is proved, labeled and
+/// unlabeled: a lower bound equal to the cost of the mapping found. Every unlabeled cost between
+/// these graphs is even (n1 + n2 + m1 + m2 is), so proving 14 means proving that no mapping costs
+/// 12 = |ΔN| + |ΔE|, i.e. that the old HFSM is no subgraph of the new: the search refutes that
+/// along the root's chain of children.
+#[test]
+fn largest_hfsms_of_the_paper_are_14_and_proved() {
+    let cases = [
+        (five_cubes_case(5, false), five_cubes_case(5, true), (80, 242, 83, 251)),
+        (five_cubes_per_object_case(5, false), five_cubes_per_object_case(5, true), (92, 278, 95, 287)),
+    ];
+    for (small, large, sizes) in cases {
+        let g1 = Graph::of_hfsm(&lower_hfsm(&small.bt, &small.model), &small.model);
+        let g2 = Graph::of_hfsm(&lower_hfsm(&large.bt, &large.model), &large.model);
+        assert_eq!((g1.nodes.len(), g1.edges.len(), g2.nodes.len(), g2.edges.len()), sizes);
+        for options in [GedOptions::unlabeled(), GedOptions::labeled()] {
+            let result = ged(&g1, &g2, options);
+            assert_eq!(
+                result.bounds,
+                policyc_ir::ged::GedBounds { ged: 14, exact: true, lower: 14, upper: 14 },
+                "{sizes:?} labeled={}",
+                options.labeled
+            );
+            assert_eq!(result.unproved, None);
+            assert_eq!(mapping_cost(&g1, &g2, &result.mapping, options.labeled), 14);
+            assert!(result.expansions > 1, "the root bounds alone give 12: the search proves it");
+        }
+    }
+}
+
+/// The same shape at every size from 1 to 9 cubes (up to 136 + 139 nodes): always 14, proved.
+#[test]
+fn hfsm_recharge_distance_is_proved_at_every_size() {
+    for cubes in 1..=9 {
+        let small = five_cubes_case(cubes, false);
+        let large = five_cubes_case(cubes, true);
+        let g1 = Graph::of_hfsm(&lower_hfsm(&small.bt, &small.model), &small.model);
+        let g2 = Graph::of_hfsm(&lower_hfsm(&large.bt, &large.model), &large.model);
+        for options in [GedOptions::unlabeled(), GedOptions::labeled()] {
+            let result = ged(&g1, &g2, options);
+            assert!(result.bounds.exact, "{cubes} cubes: {:?}", result.bounds);
+            assert_eq!(result.bounds.ged, 14, "{cubes} cubes");
+        }
+    }
+}
+
 #[test]
 fn edit_script_of_recharge_names_what_changed() {
     let (_, fsm0, _, _) = fsm_graph(Step::Baseline);
@@ -224,9 +272,11 @@ fn budget_exhaustion_reports_both_bounds() {
         assert!(result.bounds.lower <= result.bounds.upper);
         assert_eq!(result.bounds.ged, result.bounds.upper);
         assert_eq!(result.bounds.exact, result.bounds.lower == result.bounds.upper);
+        assert_eq!(result.bounds.exact, result.unproved.is_none());
         assert_eq!(mapping_cost(&g1, &g2, &result.mapping, true), result.bounds.upper);
         if !result.bounds.exact {
             found_inexact = true;
+            assert_eq!(result.unproved, Some(policyc_ir::ged::Unproved::Budget { budget: 1 }));
             let full = ged(&g1, &g2, GedOptions { labeled: true, budget: 10_000_000 });
             assert!(full.bounds.exact);
             assert!(result.bounds.lower <= full.bounds.ged && full.bounds.ged <= result.bounds.upper);

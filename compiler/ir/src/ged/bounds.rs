@@ -4,21 +4,26 @@
 use super::graph::{bundle_cost, common_count, Prepared};
 
 /// Lower bound on Σ bundle costs between one node's bundles `a` and another's `b` under any
-/// pairing of their neighbours: sorted multiplicities (L1) and the label multiset bound.
-fn local_bound(a_sizes: &mut [u64], b_sizes: &mut [u64], a_labels: &mut [u32], b_labels: &mut [u32]) -> u64 {
-    a_sizes.sort_unstable_by(|x, y| y.cmp(x));
-    b_sizes.sort_unstable_by(|x, y| y.cmp(x));
-    let len = a_sizes.len().max(b_sizes.len());
+/// pairing of their neighbours: sorted multiplicities (L1) and the label multiset bound. Sizes
+/// come sorted from largest to smallest, labels sorted.
+fn local_bound(a: &Local, b: &Local) -> u64 {
+    let len = a.sizes.len().max(b.sizes.len());
     let mut l1 = 0u64;
     for i in 0..len {
-        let x = a_sizes.get(i).copied().unwrap_or(0);
-        let y = b_sizes.get(i).copied().unwrap_or(0);
+        let x = a.sizes.get(i).copied().unwrap_or(0);
+        let y = b.sizes.get(i).copied().unwrap_or(0);
         l1 += x.abs_diff(y);
     }
-    a_labels.sort_unstable();
-    b_labels.sort_unstable();
-    let total = (a_labels.len().max(b_labels.len()) as u64) - common_count(a_labels, b_labels);
+    let total = (a.labels.len().max(b.labels.len()) as u64) - common_count(&a.labels, &b.labels);
     l1.max(total)
+}
+
+/// A node's bundles to other remaining nodes in one direction: sizes (largest first), their
+/// labels (sorted) and the sum of the sizes.
+struct Local {
+    sizes: Vec<u64>,
+    labels: Vec<u32>,
+    total: u64,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -45,7 +50,8 @@ fn sort_descending(values: &mut [u64]) {
 }
 
 /// Bounds that need no mapping: node label multisets plus the larger of the edge label
-/// multiset bound and the degree bound (sorted loop, out- and in-degree vectors, half each).
+/// multiset bound and the degree bound (sorted loop, out- and in-degree vectors, half each);
+/// at least the unlabeled form of the same bounds rounded up to the unlabeled parity.
 pub(super) fn multiset_lower_bound(g1: &Prepared, g2: &Prepared) -> u64 {
     let mut l1 = g1.cost_labels.clone();
     let mut l2 = g2.cost_labels.clone();
@@ -79,7 +85,24 @@ pub(super) fn multiset_lower_bound(g1: &Prepared, g2: &Prepared) -> u64 {
     let out = sorted_l1(degrees(g1, 1), degrees(g2, 1));
     let inn = sorted_l1(degrees(g1, 2), degrees(g2, 2));
     let degree_bound = loops + (out + inn).div_ceil(2);
-    node_bound + edge_label_bound.max(degree_bound)
+    let labeled = node_bound + edge_label_bound.max(degree_bound);
+    // The same bounds on the structure alone, which every labeled cost also pays, at the
+    // parity every unlabeled cost has.
+    let structure =
+        (g1.n.abs_diff(g2.n) as u64) + g1.edge_count().abs_diff(g2.edge_count()).max(degree_bound);
+    labeled.max(round_up_to_parity(structure, unlabeled_parity(g1, g2)))
+}
+
+/// The parity of every unlabeled cost between `g1` and `g2`: a mapping deletes `n1 - k` nodes
+/// and inserts `n2 - k` (k mapped), and each ordered pair of either graph is counted once with
+/// `|a - b| ≡ a + b`, its bundle alone, or nothing; so every cost is `n1 + n2 + m1 + m2` mod 2.
+pub(super) fn unlabeled_parity(g1: &Prepared, g2: &Prepared) -> u64 {
+    (g1.n as u64 + g2.n as u64 + g1.edge_count() + g2.edge_count()) % 2
+}
+
+/// The least value `>= value` with the given parity: a lower bound on a cost of that parity.
+pub(super) fn round_up_to_parity(value: u64, parity: u64) -> u64 {
+    value + (value + parity) % 2
 }
 
 /// Hungarian method (shortest augmenting paths with potentials) on a square cost matrix;
@@ -214,31 +237,12 @@ pub(super) fn assignment_delta(
     cost
 }
 
-/// Exact cost of inserting the unmatched g2 node `v` once every g1 node is assigned: the node,
-/// its self-loop, its edges to matched nodes and (counted once, from the source) to unmatched.
-pub(super) fn insertion_cost(g2: &Prepared, partial: &Partial, v: usize) -> u64 {
-    let mut cost = 1 + g2.loop_bundle(v).len() as u64;
-    for &(_, bundle) in g2.out(v) {
-        cost += g2.bundle_len(bundle);
-    }
-    for &(w, bundle) in g2.inn(v) {
-        if partial.inverse[w as usize].is_some() {
-            cost += g2.bundle_len(bundle);
-        }
-    }
-    cost
-}
-
 /// The assignment lower bound on the cost of completing `partial`, doubled (half-edges are
 /// integers this way), with the assignment's suggested target of each remaining g1 node.
 pub(super) struct AssignmentBound {
     pub(super) doubled: i64,
     /// Remaining g1 nodes, in the matrix's row order.
     pub(super) rows: Vec<usize>,
-    /// Remaining g2 nodes, in column order.
-    pub(super) columns: Vec<usize>,
-    /// Doubled cost of row i to column j (j < columns.len()) or to deletion (j = len).
-    pub(super) row_costs: Vec<Vec<i64>>,
     /// The assignment: for each row, `Some(g2 node)` or `None` (deleted).
     pub(super) suggestion: Vec<Option<u32>>,
 }
@@ -255,7 +259,6 @@ pub(super) fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) 
         remaining2[v] = true;
     }
     // Each remaining node's bundles to other remaining nodes, out and in: sizes and labels.
-    type Local = (Vec<u64>, Vec<u32>);
     let local = |g: &Prepared, node: usize, remaining: &[bool], outgoing: bool| -> Local {
         let list = if outgoing { g.out(node) } else { g.inn(node) };
         let mut sizes = Vec::new();
@@ -266,7 +269,10 @@ pub(super) fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) 
                 labels.extend_from_slice(g.labels(bundle));
             }
         }
-        (sizes, labels)
+        sizes.sort_unstable_by(|x, y| y.cmp(x));
+        labels.sort_unstable();
+        let total = sizes.iter().sum();
+        Local { sizes, labels, total }
     };
     let local1: Vec<(Local, Local)> =
         rows.iter().map(|&u| (local(g1, u, &remaining1, true), local(g1, u, &remaining1, false))).collect();
@@ -279,29 +285,18 @@ pub(super) fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) 
     let size = r + c;
     const FORBIDDEN: i64 = i64::MAX / 16;
     let mut matrix = vec![vec![FORBIDDEN; size]; size];
-    let mut row_costs = vec![vec![0i64; c + 1]; r];
     for (i, &u) in rows.iter().enumerate() {
         for (j, &v) in columns.iter().enumerate() {
             let exact = assignment_delta(g1, g2, partial, u, Some(v as u32)) as i64;
-            let ((out_a, out_la), (in_a, in_la)) = &local1[i];
-            let ((out_b, out_lb), (in_b, in_lb)) = &local2[j];
-            let half =
-                local_bound(&mut out_a.clone(), &mut out_b.clone(), &mut out_la.clone(), &mut out_lb.clone())
-                    + local_bound(
-                        &mut in_a.clone(),
-                        &mut in_b.clone(),
-                        &mut in_la.clone(),
-                        &mut in_lb.clone(),
-                    );
-            let value = 2 * exact + half as i64;
-            matrix[i][j] = value;
-            row_costs[i][j] = value;
+            let (out_a, in_a) = &local1[i];
+            let (out_b, in_b) = &local2[j];
+            let half = local_bound(out_a, out_b) + local_bound(in_a, in_b);
+            matrix[i][j] = 2 * exact + half as i64;
         }
-        let ((out_a, _), (in_a, _)) = &local1[i];
-        let deletion = 2 * assignment_delta(g1, g2, partial, u, None) as i64
-            + (out_a.iter().sum::<u64>() + in_a.iter().sum::<u64>()) as i64;
+        let (out_a, in_a) = &local1[i];
+        let deletion =
+            2 * assignment_delta(g1, g2, partial, u, None) as i64 + (out_a.total + in_a.total) as i64;
         matrix[i][c + i] = deletion;
-        row_costs[i][c] = deletion;
     }
     for (j, &v) in columns.iter().enumerate() {
         // Inserting v: the node, its loop, edges to images of assigned nodes, half of the rest.
@@ -313,8 +308,8 @@ pub(super) fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) 
                 }
             }
         }
-        let ((out_b, _), (in_b, _)) = &local2[j];
-        let half = out_b.iter().sum::<u64>() + in_b.iter().sum::<u64>();
+        let (out_b, in_b) = &local2[j];
+        let half = out_b.total + in_b.total;
         matrix[r + j][j] = 2 * exact as i64 + half as i64;
         for k in 0..r {
             matrix[r + j][c + k] = 0;
@@ -322,5 +317,5 @@ pub(super) fn assignment_bound(g1: &Prepared, g2: &Prepared, partial: &Partial) 
     }
     let (total, assignment) = hungarian(&matrix);
     let suggestion = (0..r).map(|i| (assignment[i] < c).then(|| columns[assignment[i]] as u32)).collect();
-    AssignmentBound { doubled: total, rows, columns, row_costs, suggestion }
+    AssignmentBound { doubled: total, rows, suggestion }
 }

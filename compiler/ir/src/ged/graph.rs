@@ -242,6 +242,11 @@ impl Prepared {
         &self.hint_flat[self.bundle_start[b as usize] as usize..self.bundle_start[b as usize + 1] as usize]
     }
 
+    /// Edges, parallel edges and self-loops counted.
+    pub(super) fn edge_count(&self) -> u64 {
+        self.cost_flat.len() as u64
+    }
+
     pub(super) fn bundle_len(&self, b: u32) -> u64 {
         u64::from(self.bundle_start[b as usize + 1] - self.bundle_start[b as usize])
     }

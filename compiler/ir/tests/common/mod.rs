@@ -329,7 +329,17 @@ pub fn fetch_case(step: Step) -> Case {
 /// Found`), fetch `cubes` cubes to the delivery station, dock; with `recharge`, an
 /// `always BatteryOk` goal first. Five cubes: FSM 24 nodes / 90 edges, with recharge 25 / 115.
 pub fn five_cubes_case(cubes: usize, recharge: bool) -> Case {
-    let mut d = moma(MomaOptions { global_search: true, ..MomaOptions::default() });
+    cubes_case(cubes, recharge, true)
+}
+
+/// [`five_cubes_case`] with the stdlib's per-object `Search(o)`: one `Found(o)` Fallback per
+/// cube (`five_cubes_per_object.pol`, `five_cubes_recharge_per_object.pol`).
+pub fn five_cubes_per_object_case(cubes: usize, recharge: bool) -> Case {
+    cubes_case(cubes, recharge, false)
+}
+
+fn cubes_case(cubes: usize, recharge: bool, global_search: bool) -> Case {
+    let mut d = moma(MomaOptions { global_search, ..MomaOptions::default() });
     let names: Vec<String> = (1..=cubes).map(|i| format!("cube{i}")).collect();
     for name in &names {
         d.entity(name, "Object");
@@ -339,7 +349,13 @@ pub fn five_cubes_case(cubes: usize, recharge: bool) -> Case {
     if recharge {
         goals.push((GoalKind::Always, d.atom("BatteryOk", &[])));
     }
-    goals.push((GoalKind::Achieve, d.atom("Found", &[])));
+    if global_search {
+        goals.push((GoalKind::Achieve, d.atom("Found", &[])));
+    } else {
+        for name in &names {
+            goals.push((GoalKind::Achieve, d.atom("Found", &[name])));
+        }
+    }
     for name in &names {
         goals.push((GoalKind::Achieve, d.atom("ObjectAt", &[name, "delivery"])));
     }
