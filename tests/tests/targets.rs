@@ -4,10 +4,11 @@
 #![allow(clippy::unwrap_used)]
 
 use policyc_ir::bt::Bt;
+use policyc_ir::diff::diff;
 use policyc_ir::emit::fsm as emit;
 use policyc_ir::ged::GedOptions;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-use policyc_ir::metrics::{diff, task_metrics, Target};
+use policyc_ir::metrics::{task_metrics, Target};
 use policyc_ir::model::Model;
 use policyc_ir::verify::{verify, VerifyOptions};
 use policyc_sema::Options;
@@ -115,6 +116,7 @@ fn verify_passes_on_every_example() {
 
 /// The paper's "Development" experiment (Table "Performances of the policies"): ED 8 then 6
 /// for both BT and FSM; the scalability experiment's recharge step. Every value proved.
+/// `readme_diff_table` checks the README's whole table, labeled and HFSM too.
 #[test]
 fn diff_between_development_steps() {
     let steps = [
@@ -136,11 +138,55 @@ fn diff_between_development_steps() {
         let (bt1, model1) = compile(old);
         let (bt2, model2) = compile(new);
         let report = diff((&bt1, &model1), (&bt2, &model2), target, GedOptions::DEFAULT_BUDGET);
-        assert!(report.unlabeled.exact, "{old} -> {new} {target:?}: {:?}", report.unlabeled);
-        assert_eq!(report.unlabeled.ged, expected, "{old} -> {new} {target:?}");
-        assert!(report.labeled.ged >= report.unlabeled.ged);
-        if report.labeled.exact {
-            assert_eq!(report.edit_script.len() as u64, report.labeled.ged, "{:?}", report.edit_script);
+        assert!(report.unlabeled.bounds.exact, "{old} -> {new} {target:?}: {:?}", report.unlabeled);
+        assert_eq!(report.unlabeled.bounds.ged, expected, "{old} -> {new} {target:?}");
+        assert!(report.labeled.bounds.ged >= report.unlabeled.bounds.ged);
+        if report.labeled.bounds.exact {
+            let labeled = report.scripts.last().unwrap();
+            assert_eq!(labeled.edits.len() as u64, report.labeled.bounds.ged, "{:?}", labeled.edits);
+        }
+    }
+}
+
+/// The README's table "Graph edit distance between the paper's development steps": unlabeled /
+/// labeled per target, every value proved, and every edit script as long as the distances it
+/// realizes (one script for both when they agree, else one each).
+#[test]
+fn readme_diff_table() {
+    type Cell = (u64, u64);
+    let table: [(&str, &str, [Cell; 3]); 7] = [
+        ("fetch", "recharge", [(8, 8), (8, 8), (21, 22)]),
+        ("recharge", "recharge_dock", [(6, 6), (6, 8), (14, 14)]),
+        ("five_cubes", "five_cubes_recharge", [(6, 6), (26, 26), (14, 14)]),
+        ("five_cubes_per_object", "five_cubes_recharge_per_object", [(6, 6), (30, 30), (14, 14)]),
+        ("fetch", "safe_move", [(2, 2), (6, 6), (6, 6)]),
+        ("fetch", "tuck_arm", [(6, 6), (5, 7), (14, 14)]),
+        ("recharge", "emergency_stop", [(12, 12), (16, 18), (28, 28)]),
+    ];
+    for (old, new, cells) in table {
+        let (bt1, model1) = compile(&format!("{old}.pol"));
+        let (bt2, model2) = compile(&format!("{new}.pol"));
+        for (target, (unlabeled, labeled)) in [Target::Bt, Target::Fsm, Target::Hfsm].into_iter().zip(cells) {
+            let report = diff((&bt1, &model1), (&bt2, &model2), target, GedOptions::DEFAULT_BUDGET);
+            let what = format!("{old} -> {new} {target:?}");
+            assert!(report.unlabeled.bounds.exact && report.unlabeled.unproved.is_none(), "{what}");
+            assert!(report.labeled.bounds.exact && report.labeled.unproved.is_none(), "{what}");
+            assert_eq!(
+                (report.unlabeled.bounds.ged, report.labeled.bounds.ged),
+                (unlabeled, labeled),
+                "{what}"
+            );
+            assert_eq!(report.scripts.len(), if unlabeled == labeled { 1 } else { 2 }, "{what}");
+            for script in &report.scripts {
+                assert!(script.distances.contains(&script.follows), "{what}");
+                for distance in &script.distances {
+                    let ged = match distance {
+                        policyc_ir::diff::GedKind::Unlabeled => unlabeled,
+                        policyc_ir::diff::GedKind::Labeled => labeled,
+                    };
+                    assert_eq!(script.edits.len() as u64, ged, "{what}: {:?}", script.edits);
+                }
+            }
         }
     }
 }
@@ -153,10 +199,21 @@ fn diff_json_shape() {
     let json = serde_json::to_value(&report).unwrap();
     assert_eq!(json["target"], "fsm");
     assert_eq!(json["unlabeled"], serde_json::json!({"ged": 6, "exact": true, "lower": 6, "upper": 6}));
+    assert_eq!(json["labeled"], serde_json::json!({"ged": 8, "exact": true, "lower": 8, "upper": 8}));
+    // Unlabeled 6, labeled 8: one script per distance, each following its own mapping.
+    let scripts = json["scripts"].as_array().unwrap();
+    assert_eq!(scripts.len(), 2);
+    assert_eq!(scripts[0]["follows"], "unlabeled");
+    assert_eq!(scripts[0]["distances"], serde_json::json!(["unlabeled"]));
+    assert_eq!(scripts[0]["edits"].as_array().unwrap().len(), 6);
+    assert_eq!(scripts[1]["follows"], "labeled");
+    assert_eq!(scripts[1]["distances"], serde_json::json!(["labeled"]));
     let script: Vec<&str> =
-        json["edit_script"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
-    assert!(script.contains(&"add node Step Dock"), "{script:?}");
+        scripts[1]["edits"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
+    assert_eq!(script.len(), 8);
+    assert!(script.contains(&"add node Dock [Step Dock]"), "{script:?}");
     assert!(script.contains(&"remove edge Place(cube, delivery) -> SUCCESS [success]"), "{script:?}");
+    assert!(scripts[1]["renamed"].as_array().unwrap().is_empty(), "every old state keeps its name");
 }
 
 #[test]

@@ -195,8 +195,13 @@ fn diff_between_development_steps() {
     assert_eq!(value["unlabeled"]["ged"], 8);
     assert_eq!(value["unlabeled"]["exact"], true);
     assert_eq!(value["unlabeled"]["lower"], value["unlabeled"]["upper"]);
-    let script = value["edit_script"].as_array().expect("edit script");
-    assert!(script.iter().any(|s| s == "add node Connected Recharge"), "{script:?}");
+    assert_eq!(value["labeled"]["ged"], 8);
+    // One mapping realizes both distances: one script.
+    assert_eq!(value["scripts"].as_array().map(Vec::len), Some(1));
+    assert_eq!(value["scripts"][0]["distances"], serde_json::json!(["unlabeled", "labeled"]));
+    let script = value["scripts"][0]["edits"].as_array().expect("edit script");
+    assert_eq!(script.len(), 8);
+    assert!(script.iter().any(|s| s == "add node Recharge [Connected Recharge]"), "{script:?}");
 }
 
 #[test]

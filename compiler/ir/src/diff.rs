@@ -1,25 +1,47 @@
 //! The graphs `policyc diff` compares, one per target, for the generic GED of [`crate::ged`]:
 //! the BT as a tree, the FSM's metrics graph (one edge per distinct pair, labeled with its set
 //! of transition kinds) and the HFSM's flattened multigraph; and the FSM's graph prepared
-//! directly (the effort metric compares two 40k-state FSMs).
+//! directly (the effort metric compares two 40k-state FSMs); and `policyc diff`'s report: both
+//! distances and their edit scripts.
 
-use crate::bt::Bt;
+use serde::Serialize;
+
+use crate::bt::{Bt, NodeKind};
 use crate::fsm::{Fsm, StateKind};
-use crate::ged::{ged_prepared, GedOptions, GedResult, Graph, Prepared};
+use crate::ged::{
+    ged, ged_prepared, mapping_cost, EditScript, GedBounds, GedOptions, GedResult, Graph, Prepared, Renamed,
+    Unproved,
+};
 use crate::hfsm::{FlatVertex, Hfsm};
 use crate::lower::names::{LocalMap, NameKey, NameKeys, Word};
+use crate::metrics::{target_graph, Target};
 use crate::model::Model;
-use crate::HashMap;
+use crate::{HashMap, HashSet};
 
 impl Graph {
     /// The BT as a tree: parent → child edges, unlabeled; nodes labeled `Fallback`,
-    /// `Condition RobotAt(cube)`, `Action MoveTo(cube)`.
+    /// `Condition RobotAt(cube)`, `Action MoveTo(cube)` and named as the HFSM's containers are
+    /// (`Fallback#3`, `RobotAt(cube)`, a repeated leaf `MoveTo(delivery)#30`), so that edit
+    /// scripts can tell nodes apart.
     pub fn of_bt(bt: &Bt, model: &Model) -> Graph {
         let mut graph = Graph::default();
+        let mut leaf_names: HashSet<String> = HashSet::default();
         for index in 0..bt.len() {
             let id = crate::bt::NodeId(index as u32);
             let label = bt.node_label(model, id);
-            graph.add_node(label.clone(), label);
+            let name = match &bt.node(id).kind {
+                NodeKind::Sequence | NodeKind::Fallback => format!("{label}#{index}"),
+                NodeKind::Condition(atom) => model.atom_name(atom),
+                NodeKind::Action(action) => model.action_name(action),
+            };
+            let name = if matches!(bt.node(id).kind, NodeKind::Sequence | NodeKind::Fallback)
+                || leaf_names.insert(name.clone())
+            {
+                name
+            } else {
+                format!("{name}#{index}")
+            };
+            graph.add_node(label, name);
         }
         for (index, node) in bt.nodes.iter().enumerate() {
             for child in &node.children {
@@ -212,4 +234,89 @@ pub(crate) fn fsm_ged_with_keys(g1: &Fsm, g2: &Fsm, keys: NameKeys, options: Ged
     let p1 = prepare_fsm(g1, options.labeled, &mut labels);
     let p2 = prepare_fsm(g2, options.labeled, &mut labels);
     ged_prepared(&p1, &p2, options)
+}
+
+// ---------------------------------------------------------------------------------------------
+// `policyc diff`.
+
+/// One distance of a [`DiffReport`]: `{"ged":14,"exact":true,"lower":14,"upper":14}`, with
+/// `"unproved":{"reason":"budget","budget":N}` (or `"too-large"`) when it is only bounds.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Distance {
+    #[serde(flatten)]
+    pub bounds: GedBounds,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unproved: Option<Unproved>,
+}
+
+/// The unlabeled or the labeled GED: which distances an edit script realizes, and whose node
+/// mapping it follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GedKind {
+    Unlabeled,
+    Labeled,
+}
+
+/// One edit script of a [`DiffReport`] ([`EditScript`], its edits as text).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Script {
+    /// The mapping it follows (and the cost it counts: unlabeled, no relabels).
+    pub follows: GedKind,
+    /// The distances whose value it realizes, as many edits as each: both when the labeled
+    /// mapping also costs the unlabeled distance, else the one it follows.
+    pub distances: Vec<GedKind>,
+    /// Old name ↦ new name of every node whose name differs (inserted nodes primed where the
+    /// old graph has their name).
+    pub renamed: Vec<Renamed>,
+    /// `remove edge Sequence#0 -> Fallback#1 [entry]`, `add node Fallback#1' [Fallback]`, …,
+    /// naming nodes as the old graph does.
+    pub edits: Vec<String>,
+}
+
+/// `policyc diff` JSON: `{"target":"fsm","unlabeled":{"ged":5,"exact":true,"lower":5,"upper":5},
+/// "labeled":{…},"scripts":[{"follows":"unlabeled","distances":["unlabeled"],"renamed":[…],
+/// "edits":[…]},{"follows":"labeled",…}]}`: one script when the labeled GED's mapping realizes
+/// both distances, else one per distance.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct DiffReport {
+    pub target: Target,
+    pub unlabeled: Distance,
+    pub labeled: Distance,
+    pub scripts: Vec<Script>,
+}
+
+/// Compare two compiled structures (typically two files' BTs) on one target.
+pub fn diff(old: (&Bt, &Model), new: (&Bt, &Model), target: Target, budget: u64) -> DiffReport {
+    let g1 = target_graph(target, old.0, old.1);
+    let g2 = target_graph(target, new.0, new.1);
+    diff_graphs(&g1, &g2, target, budget)
+}
+
+/// [`diff`] on graphs already built.
+pub fn diff_graphs(g1: &Graph, g2: &Graph, target: Target, budget: u64) -> DiffReport {
+    let unlabeled = ged(g1, g2, GedOptions { labeled: false, budget });
+    let labeled = ged(g1, g2, GedOptions { labeled: true, budget });
+    let script = |result: &GedResult, follows: GedKind, distances: Vec<GedKind>| {
+        let script = EditScript::new(g1, g2, &result.mapping, follows == GedKind::Labeled);
+        Script { follows, distances, renamed: script.renamed.clone(), edits: script.lines() }
+    };
+    // The labeled mapping's script has no relabels exactly when its labeled cost is its
+    // unlabeled cost; if that is also the unlabeled distance, one script serves both.
+    let shared = labeled.bounds.upper == unlabeled.bounds.upper
+        && mapping_cost(g1, g2, &labeled.mapping, false) == unlabeled.bounds.upper;
+    let scripts = if shared {
+        vec![script(&labeled, GedKind::Labeled, vec![GedKind::Unlabeled, GedKind::Labeled])]
+    } else {
+        vec![
+            script(&unlabeled, GedKind::Unlabeled, vec![GedKind::Unlabeled]),
+            script(&labeled, GedKind::Labeled, vec![GedKind::Labeled]),
+        ]
+    };
+    DiffReport {
+        target,
+        unlabeled: Distance { bounds: unlabeled.bounds, unproved: unlabeled.unproved },
+        labeled: Distance { bounds: labeled.bounds, unproved: labeled.unproved },
+        scripts,
+    }
 }

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{fetch_case, five_cubes_case, five_cubes_per_object_case, Step};
-use policyc_ir::ged::{brute_force_ged, edit_script, ged, mapping_cost, GedOptions, Graph};
+use policyc_ir::ged::{brute_force_ged, edit_script, ged, mapping_cost, EditScript, GedOptions, Graph};
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 
 /// xorshift64*: a seeded generator, so every failure can be replayed.
@@ -232,7 +232,7 @@ fn edit_script_of_recharge_names_what_changed() {
     assert_eq!(
         script,
         vec![
-            "add node Connected Recharge",
+            "add node Recharge [Connected Recharge]",
             "add edge MoveTo(cube) -> Recharge [preempt]",
             "add edge Pick(cube) -> Recharge [preempt]",
             "add edge MoveTo(delivery) -> Recharge [preempt]",
@@ -252,12 +252,80 @@ fn edit_script_of_dock_moves_the_success_edge() {
     let result = ged(&fsm0, &fsm1, GedOptions::labeled());
     let script = edit_script(&fsm0, &fsm1, &result.mapping, true);
     assert_eq!(script.len() as u64, result.bounds.ged);
-    assert!(script.contains(&"add node Step Dock".to_string()), "{script:?}");
+    assert!(script.contains(&"add node Dock [Step Dock]".to_string()), "{script:?}");
     assert!(
         script.contains(&"remove edge Place(cube, delivery) -> SUCCESS [success]".to_string()),
         "{script:?}"
     );
     assert!(script.contains(&"add edge Dock -> SUCCESS [success]".to_string()), "{script:?}");
+}
+
+/// Sorted (name, label) nodes and (source name, target name, label) edges.
+type Canonical = (Vec<(String, String)>, Vec<(String, String, String)>);
+
+/// A graph as [`Canonical`]: equal for two graphs exactly when the names are an isomorphism.
+/// Unlabeled: labels dropped.
+fn canonical(graph: &Graph, labeled: bool) -> Canonical {
+    let label = |l: &str| if labeled { l.to_string() } else { String::new() };
+    let mut nodes: Vec<(String, String)> =
+        graph.nodes.iter().map(|n| (n.name.clone(), label(&n.label))).collect();
+    let mut edges: Vec<(String, String, String)> = graph
+        .edges
+        .iter()
+        .map(|e| (graph.nodes[e.source].name.clone(), graph.nodes[e.target].name.clone(), label(&e.label)))
+        .collect();
+    nodes.sort();
+    edges.sort();
+    (nodes, edges)
+}
+
+/// Applying an edit script to g1, then renaming by its `renamed` list, gives g2 (labels too when
+/// labeled), and the script has as many edits as its mapping costs: on random multigraphs whose
+/// node names overlap (`n0`… in both, and repeated names), for the GED's mapping and for
+/// arbitrary ones.
+#[test]
+fn applying_an_edit_script_gives_the_new_graph() {
+    let mut rng = Rng(0x00ED_175C_4197);
+    for case in 0..600 {
+        let mut g1 = random_graph(&mut rng, 6);
+        let g2 = random_graph(&mut rng, 6);
+        if case % 5 == 0 && g1.nodes.len() > 1 {
+            // A repeated name, and a name that is the disambiguated form of another.
+            g1.nodes[1].name = g1.nodes[0].name.clone();
+        }
+        for labeled in [false, true] {
+            let mut mappings = vec![ged(&g1, &g2, GedOptions { labeled, budget: 1_000_000 }).mapping];
+            // An arbitrary injective mapping (some nodes deleted).
+            let mut free: Vec<usize> = (0..g2.nodes.len()).collect();
+            let arbitrary = (0..g1.nodes.len())
+                .map(|_| {
+                    if free.is_empty() || rng.below(3) == 0 {
+                        None
+                    } else {
+                        Some(free.remove(rng.below(free.len() as u64) as usize))
+                    }
+                })
+                .collect();
+            mappings.push(arbitrary);
+            for mapping in mappings {
+                let script = EditScript::new(&g1, &g2, &mapping, labeled);
+                assert_eq!(
+                    script.edits.len() as u64,
+                    mapping_cost(&g1, &g2, &mapping, labeled),
+                    "case {case} labeled={labeled}: {:?}",
+                    script.lines()
+                );
+                let applied = script.apply(&g1).unwrap_or_else(|e| panic!("case {case}: {e}"));
+                assert_eq!(
+                    canonical(&applied, labeled),
+                    canonical(&g2, labeled),
+                    "case {case} labeled={labeled}: {:?} renamed {:?}\n{g1:?}\n{g2:?}",
+                    script.lines(),
+                    script.renamed
+                );
+            }
+        }
+    }
 }
 
 #[test]

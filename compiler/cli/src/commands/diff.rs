@@ -1,13 +1,13 @@
 //! `policyc diff OLD NEW [--target T] [--format table|json]`: exact graph edit distance between
 //! two compiled policies, unlabeled (NetworkX's default, as in the paper) and labeled, with the
-//! edit script that turns OLD into NEW.
+//! edit script that turns OLD into NEW (one per distance when their mappings differ), written
+//! with OLD's node names and the renaming that takes them to NEW's.
 
 use super::{analyze_for_task, expect_bt, options, Format};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_ir::ged::GedBounds;
-use policyc_ir::metrics::diff;
+use policyc_ir::diff::{diff, Distance, GedKind, Script};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -57,14 +57,15 @@ pub fn run(args: &DiffArgs, message_format: MessageFormat) -> Result<ExitCode, C
         Format::Table => {
             let mut out =
                 format!("{} → {} ({})\n", args.old.display(), args.new.display(), args.target.name());
-            out += &format!("unlabeled GED: {}\n", bounds(&report.unlabeled));
-            out += &format!("labeled GED:   {}\n", bounds(&report.labeled));
-            if report.edit_script.is_empty() {
+            out += &format!("unlabeled GED: {}\n", distance(&report.unlabeled));
+            out += &format!("labeled GED:   {}\n", distance(&report.labeled));
+            if report.scripts.iter().all(|s| s.edits.is_empty() && s.renamed.is_empty()) {
                 out += "no changes\n";
             } else {
-                out += "edit script (labeled):\n";
-                for step in &report.edit_script {
-                    out += &format!("  {step}\n");
+                out += "edits name nodes as the old policy does; an added node has its new name, primed (') \
+                        where the old policy has a node of that name\n";
+                for script in &report.scripts {
+                    out += &script_text(script);
                 }
             }
             out
@@ -74,10 +75,43 @@ pub fn run(args: &DiffArgs, message_format: MessageFormat) -> Result<ExitCode, C
     Ok(ExitCode::SUCCESS)
 }
 
-fn bounds(b: &GedBounds) -> String {
-    if b.exact {
-        format!("{} (exact)", b.ged)
-    } else {
-        format!("between {} and {} (not proved within the budget; raise --budget)", b.lower, b.upper)
+fn distance(d: &Distance) -> String {
+    match &d.unproved {
+        None => format!("{} (exact)", d.bounds.ged),
+        Some(why) => format!("between {} and {} ({})", d.bounds.lower, d.bounds.upper, why.describe()),
     }
+}
+
+fn kind(k: GedKind) -> &'static str {
+    match k {
+        GedKind::Unlabeled => "unlabeled",
+        GedKind::Labeled => "labeled",
+    }
+}
+
+/// `edit script of the unlabeled GED (its mapping; 5 edits, labels not compared):`, the
+/// renamed nodes, the edits.
+fn script_text(script: &Script) -> String {
+    let count = script.edits.len();
+    let edits = if count == 1 { "1 edit".to_string() } else { format!("{count} edits") };
+    let mut out = match script.distances.as_slice() {
+        [only] if *only == script.follows => {
+            let labels = if *only == GedKind::Unlabeled { ", labels not compared" } else { "" };
+            format!("edit script of the {} GED (its mapping; {edits}{labels}):\n", kind(*only))
+        }
+        _ => format!(
+            "edit script of both GEDs (the {} GED's mapping, which also realizes the other; {edits}):\n",
+            kind(script.follows)
+        ),
+    };
+    if !script.renamed.is_empty() {
+        out += "  renamed (old ↦ new):\n";
+        for renamed in &script.renamed {
+            out += &format!("    {} ↦ {}\n", renamed.old, renamed.new);
+        }
+    }
+    for edit in &script.edits {
+        out += &format!("  {edit}\n");
+    }
+    out
 }

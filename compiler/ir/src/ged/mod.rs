@@ -45,7 +45,7 @@ use bounds::{assignment_bound, multiset_lower_bound, round_up_to_parity, unlabel
 pub(crate) use graph::Prepared;
 pub use graph::{mapping_cost, Graph, GraphEdge, GraphNode};
 use graph::{mapping_cost_prepared, Interner};
-pub use script::edit_script;
+pub use script::{edit_script, Edit, EditScript, Renamed};
 use search::{local_search, structural_mapping, Search};
 
 // Kept here for callers that name them through `ged`.
