@@ -86,6 +86,9 @@ pub struct EditScript {
 /// Names unique within one graph: a repeated name gets ` (2)`, ` (3)`, … (the first free).
 fn unique_names(graph: &Graph) -> Vec<String> {
     let all: HashSet<&str> = graph.nodes.iter().map(|n| n.name.as_str()).collect();
+    if all.len() == graph.nodes.len() {
+        return graph.nodes.iter().map(|n| n.name.clone()).collect();
+    }
     let mut seen: HashSet<String> = HashSet::default();
     graph
         .nodes
@@ -107,31 +110,48 @@ fn unique_names(graph: &Graph) -> Vec<String> {
         .collect()
 }
 
-/// Each ordered pair's sorted edge labels.
-type BundleLabels = HashMap<(usize, usize), Vec<String>>;
+/// A graph's bundles: ordered pairs in first-edge order, every edge's label sorted by pair then
+/// label, and each pair's range of them.
+struct Bundles<'g> {
+    order: Vec<(usize, usize)>,
+    labels: Vec<&'g str>,
+    range: HashMap<(usize, usize), (u32, u32)>,
+}
 
-/// Bundles in first-edge order, each with its sorted labels.
-fn bundles(graph: &Graph) -> (Vec<(usize, usize)>, BundleLabels) {
-    let n = graph.nodes.len();
-    let mut order: Vec<(usize, usize)> = Vec::new();
-    let mut labels: HashMap<(usize, usize), Vec<String>> = HashMap::default();
-    for edge in &graph.edges {
-        if edge.source >= n || edge.target >= n {
-            continue;
+impl<'g> Bundles<'g> {
+    fn new(graph: &'g Graph) -> Bundles<'g> {
+        let n = graph.nodes.len();
+        let mut edges: Vec<((usize, usize), &str)> = graph
+            .edges
+            .iter()
+            .filter(|e| e.source < n && e.target < n)
+            .map(|e| ((e.source, e.target), e.label.as_str()))
+            .collect();
+        let mut range: HashMap<(usize, usize), (u32, u32)> =
+            HashMap::with_capacity_and_hasher(edges.len(), Default::default());
+        let order = edges
+            .iter()
+            .map(|&(pair, _)| pair)
+            .filter(|&pair| range.insert(pair, (0, 0)).is_none())
+            .collect();
+        edges.sort_unstable();
+        let mut start = 0;
+        while start < edges.len() {
+            let pair = edges[start].0;
+            let end = start + edges[start..].iter().take_while(|e| e.0 == pair).count();
+            range.insert(pair, (start as u32, end as u32));
+            start = end;
         }
-        let key = (edge.source, edge.target);
-        labels
-            .entry(key)
-            .or_insert_with(|| {
-                order.push(key);
-                Vec::new()
-            })
-            .push(edge.label.clone());
+        Bundles { order, labels: edges.into_iter().map(|(_, l)| l).collect(), range }
     }
-    for list in labels.values_mut() {
-        list.sort();
+
+    /// The sorted labels of `pair`'s edges (empty when there are none).
+    fn labels(&self, pair: (usize, usize)) -> &[&'g str] {
+        match self.range.get(&pair) {
+            Some(&(start, end)) => &self.labels[start as usize..end as usize],
+            None => &[],
+        }
     }
-    (order, labels)
 }
 
 impl EditScript {
@@ -177,25 +197,26 @@ impl EditScript {
         let mut removed_edges = Vec::new();
         let mut relabeled_edges = Vec::new();
         let mut added_edges = Vec::new();
-        let (order1, labels1) = bundles(g1);
-        let (order2, labels2) = bundles(g2);
-        let empty: Vec<String> = Vec::new();
-        for &(a, b) in &order1 {
-            let own = &labels1[&(a, b)];
+        let (bundles1, bundles2) = (Bundles::new(g1), Bundles::new(g2));
+        for &(a, b) in &bundles1.order {
+            let own = bundles1.labels((a, b));
             let pair = image(a).zip(image(b));
-            let other = pair.and_then(|key| labels2.get(&key)).unwrap_or(&empty);
+            let other = pair.map_or(&[][..], |key| bundles2.labels(key));
             // The labels on one side only; labeled, the first of them are relabeled into each
             // other, unlabeled they are substituted for free.
             let (only_own, only_other) = multiset_difference(own, other);
             let paired = only_own.len().min(only_other.len());
-            let (source, target) = (names1[a].clone(), names1[b].clone());
+            if only_own.is_empty() && only_other.is_empty() {
+                continue;
+            }
+            let (source, target) = (&names1[a], &names1[b]);
             if labeled {
                 for (from, to) in only_own.iter().zip(&only_other) {
                     relabeled_edges.push(Edit::RelabelEdge {
                         source: source.clone(),
                         target: target.clone(),
-                        from: from.clone(),
-                        to: to.clone(),
+                        from: from.to_string(),
+                        to: to.to_string(),
                     });
                 }
             }
@@ -203,7 +224,7 @@ impl EditScript {
                 removed_edges.push(Edit::RemoveEdge {
                     source: source.clone(),
                     target: target.clone(),
-                    label: label.clone(),
+                    label: label.to_string(),
                 });
             }
             if pair.is_some() {
@@ -211,22 +232,22 @@ impl EditScript {
                     added_edges.push(Edit::AddEdge {
                         source: source.clone(),
                         target: target.clone(),
-                        label: label.clone(),
+                        label: label.to_string(),
                     });
                 }
             }
         }
-        for &(c, d) in &order2 {
+        for &(c, d) in &bundles2.order {
             let covered = match (inverse[c], inverse[d]) {
-                (Some(a), Some(b)) => labels1.contains_key(&(a, b)),
+                (Some(a), Some(b)) => !bundles1.labels((a, b)).is_empty(),
                 _ => false,
             };
             if !covered {
-                for label in &labels2[&(c, d)] {
+                for label in bundles2.labels((c, d)) {
                     added_edges.push(Edit::AddEdge {
                         source: script2[c].clone(),
                         target: script2[d].clone(),
-                        label: label.clone(),
+                        label: label.to_string(),
                     });
                 }
             }
@@ -359,7 +380,7 @@ pub fn edit_script(g1: &Graph, g2: &Graph, mapping: &[Option<usize>], labeled: b
 }
 
 /// Elements of `a` not matched in `b` and of `b` not matched in `a` (sorted multisets).
-fn multiset_difference(a: &[String], b: &[String]) -> (Vec<String>, Vec<String>) {
+fn multiset_difference<'g>(a: &[&'g str], b: &[&'g str]) -> (Vec<&'g str>, Vec<&'g str>) {
     let (mut i, mut j) = (0, 0);
     let (mut only_a, mut only_b) = (Vec::new(), Vec::new());
     while i < a.len() || j < b.len() {
@@ -369,19 +390,19 @@ fn multiset_difference(a: &[String], b: &[String]) -> (Vec<String>, Vec<String>)
                 j += 1;
             }
             (Some(x), Some(y)) if x < y => {
-                only_a.push(x.clone());
+                only_a.push(*x);
                 i += 1;
             }
             (Some(_), Some(y)) => {
-                only_b.push(y.clone());
+                only_b.push(*y);
                 j += 1;
             }
             (Some(x), None) => {
-                only_a.push(x.clone());
+                only_a.push(*x);
                 i += 1;
             }
             (None, Some(y)) => {
-                only_b.push(y.clone());
+                only_b.push(*y);
                 j += 1;
             }
             (None, None) => break,
