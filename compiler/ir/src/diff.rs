@@ -9,8 +9,7 @@ use serde::Serialize;
 use crate::bt::{Bt, NodeKind};
 use crate::fsm::{Fsm, StateKind};
 use crate::ged::{
-    ged, ged_prepared, mapping_cost, EditScript, GedBounds, GedOptions, GedResult, Graph, Prepared, Renamed,
-    Unproved,
+    ged, ged_prepared, Edit, EditScript, GedBounds, GedOptions, GedResult, Graph, Prepared, Renamed, Unproved,
 };
 use crate::hfsm::{FlatVertex, Hfsm};
 use crate::lower::names::{LocalMap, NameKey, NameKeys, Word};
@@ -297,20 +296,31 @@ pub fn diff(old: (&Bt, &Model), new: (&Bt, &Model), target: Target, budget: u64)
 pub fn diff_graphs(g1: &Graph, g2: &Graph, target: Target, budget: u64) -> DiffReport {
     let unlabeled = ged(g1, g2, GedOptions { labeled: false, budget });
     let labeled = ged(g1, g2, GedOptions { labeled: true, budget });
-    let script = |result: &GedResult, follows: GedKind, distances: Vec<GedKind>| {
-        let script = EditScript::new(g1, g2, &result.mapping, follows == GedKind::Labeled);
-        Script { follows, distances, renamed: script.renamed.clone(), edits: script.lines() }
+    let text = |script: EditScript, follows: GedKind, distances: Vec<GedKind>| Script {
+        follows,
+        distances,
+        edits: script.lines(),
+        renamed: script.renamed,
     };
-    // The labeled mapping's script has no relabels exactly when its labeled cost is its
-    // unlabeled cost; if that is also the unlabeled distance, one script serves both.
-    let shared = labeled.bounds.upper == unlabeled.bounds.upper
-        && mapping_cost(g1, g2, &labeled.mapping, false) == unlabeled.bounds.upper;
+    // The labeled mapping's script costs its labeled cost; without its relabels, its unlabeled
+    // cost. If that is the unlabeled distance too, one script serves both.
+    let labeled_script = EditScript::new(g1, g2, &labeled.mapping, true);
+    let relabels = labeled_script
+        .edits
+        .iter()
+        .filter(|e| matches!(e, Edit::RelabelNode { .. } | Edit::RelabelEdge { .. }))
+        .count() as u64;
+    let shared = labeled.bounds.upper == unlabeled.bounds.upper && relabels == 0;
     let scripts = if shared {
-        vec![script(&labeled, GedKind::Labeled, vec![GedKind::Unlabeled, GedKind::Labeled])]
+        vec![text(labeled_script, GedKind::Labeled, vec![GedKind::Unlabeled, GedKind::Labeled])]
     } else {
         vec![
-            script(&unlabeled, GedKind::Unlabeled, vec![GedKind::Unlabeled]),
-            script(&labeled, GedKind::Labeled, vec![GedKind::Labeled]),
+            text(
+                EditScript::new(g1, g2, &unlabeled.mapping, false),
+                GedKind::Unlabeled,
+                vec![GedKind::Unlabeled],
+            ),
+            text(labeled_script, GedKind::Labeled, vec![GedKind::Labeled]),
         ]
     };
     DiffReport {
