@@ -10,7 +10,7 @@
 use std::collections::BTreeMap;
 
 use policyc_ir::fsm::{Fsm, PlanEnd};
-use policyc_ir::ged::{brute_force_ged, ged, GedOptions, Graph};
+use policyc_ir::ged::{brute_force_ged, ged, EditScript, GedOptions, Graph};
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_ir::verify::{verify, VerifyOptions};
 use policyc_runtime::{run, MemoryTrace, Policy, RunConfig, Scenario, SymbolicWorld, TraceEvent};
@@ -205,6 +205,21 @@ fn check_plan_end(fsm: &Fsm, text: &str) {
     }
 }
 
+/// A graph by node names: sorted (name, label) nodes and (source, target, label) edges; labels
+/// left out when `labeled` is false.
+type Named = (Vec<(String, String)>, Vec<(String, String, String)>);
+
+fn named(graph: &Graph, labeled: bool) -> Named {
+    let label = |l: &str| if labeled { l.to_string() } else { String::new() };
+    let mut nodes: Vec<(String, String)> = graph.nodes.iter().map(|n| (n.name.clone(), label(&n.label))).collect();
+    let name = |i: usize| graph.nodes[i].name.clone();
+    let mut edges: Vec<(String, String, String)> =
+        graph.edges.iter().map(|e| (name(e.source), name(e.target), label(&e.label))).collect();
+    nodes.sort();
+    edges.sort();
+    (nodes, edges)
+}
+
 /// The random multigraph `ged` builds: up to 4 nodes with labels from a set of 2, and up to 8
 /// edges (self-loops and parallel edges allowed) with labels from a set of 2.
 pub fn generate_graph(bytes: &mut Bytes) -> Graph {
@@ -225,7 +240,8 @@ pub fn generate_graph(bytes: &mut Bytes) -> Graph {
 }
 
 /// `ged`: on two random multigraphs the search's bounds contain the brute-force distance, a
-/// proved result equals it (labeled and unlabeled), and a graph is at distance 0 from itself.
+/// proved result equals it (labeled and unlabeled), the mapping's edit script turns g1 into g2
+/// with as many edits as the upper bound, and a graph is at distance 0 from itself.
 pub fn check_ged(data: &[u8]) {
     let mut bytes = Bytes::new(data);
     let g1 = generate_graph(&mut bytes);
@@ -247,6 +263,11 @@ pub fn check_ged(data: &[u8]) {
             bounds.upper,
             "the mapping does not cost the upper bound"
         );
+        // The mapping's edit script has as many edits, and applied to g1 (then renamed) gives g2.
+        let script = EditScript::new(&g1, &g2, &result.mapping, labeled);
+        assert_eq!(script.edits.len() as u64, bounds.upper, "labeled={labeled}: {:?}", script.lines());
+        let applied = script.apply(&g1).unwrap_or_else(|e| panic!("labeled={labeled}: {e}\n{g1:?}\n{g2:?}"));
+        assert_eq!(named(&applied, labeled), named(&g2, labeled), "labeled={labeled}: {:?}", script.lines());
         assert_eq!(ged(&g1, &g1, options).bounds.ged, 0, "a graph is at distance 0 from itself");
     }
 }

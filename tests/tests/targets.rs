@@ -154,19 +154,19 @@ fn diff_between_development_steps() {
 #[test]
 fn readme_diff_table() {
     type Cell = (u64, u64);
-    let table: [(&str, &str, [Cell; 3]); 7] = [
-        ("fetch", "recharge", [(8, 8), (8, 8), (21, 22)]),
-        ("recharge", "recharge_dock", [(6, 6), (6, 8), (14, 14)]),
-        ("five_cubes", "five_cubes_recharge", [(6, 6), (26, 26), (14, 14)]),
-        ("five_cubes_per_object", "five_cubes_recharge_per_object", [(6, 6), (30, 30), (14, 14)]),
-        ("fetch", "safe_move", [(2, 2), (6, 6), (6, 6)]),
-        ("fetch", "tuck_arm", [(6, 6), (5, 7), (14, 14)]),
-        ("recharge", "emergency_stop", [(12, 12), (16, 18), (28, 28)]),
+    let table: [(&str, &str, [Cell; 4]); 7] = [
+        ("fetch", "recharge", [(8, 8), (8, 8), (0, 0), (21, 22)]),
+        ("recharge", "recharge_dock", [(6, 6), (6, 8), (2, 3), (14, 14)]),
+        ("five_cubes", "five_cubes_recharge", [(6, 6), (26, 26), (0, 0), (14, 14)]),
+        ("five_cubes_per_object", "five_cubes_recharge_per_object", [(6, 6), (30, 30), (0, 0), (14, 14)]),
+        ("fetch", "safe_move", [(2, 2), (6, 6), (0, 0), (6, 6)]),
+        ("fetch", "tuck_arm", [(6, 6), (5, 7), (2, 4), (14, 14)]),
+        ("recharge", "emergency_stop", [(12, 12), (16, 18), (2, 3), (28, 28)]),
     ];
     for (old, new, cells) in table {
         let (bt1, model1) = compile(&format!("{old}.pol"));
         let (bt2, model2) = compile(&format!("{new}.pol"));
-        for (target, (unlabeled, labeled)) in [Target::Bt, Target::Fsm, Target::Hfsm].into_iter().zip(cells) {
+        for (target, (unlabeled, labeled)) in Target::ALL.into_iter().zip(cells) {
             let report = diff((&bt1, &model1), (&bt2, &model2), target, GedOptions::DEFAULT_BUDGET);
             let what = format!("{old} -> {new} {target:?}");
             assert!(report.unlabeled.bounds.exact && report.unlabeled.unproved.is_none(), "{what}");

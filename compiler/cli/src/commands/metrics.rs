@@ -50,7 +50,7 @@ pub fn run(args: &MetricsArgs, message_format: MessageFormat) -> Result<ExitCode
             let mut out = format!("task {}\n", bt.task);
             out += &table(targets.iter().map(|&t| (t.name(), all.of(t))));
             if args.target.is_none() {
-                let proof = if all.effort_exact { "" } else { " (upper bound; not proved within budget)" };
+                let proof = if all.effort_exact { "" } else { " (upper bound, not proved)" };
                 out += &format!("effort (GED seq-fsm → fsm): {}{proof}\n", all.effort);
             }
             out
