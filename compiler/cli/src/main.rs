@@ -69,7 +69,7 @@ enum Command {
     Scenarios,
     /// The paper's metrics (nodes, edges, cyclomatic complexity, graphical/active elements, effort).
     Metrics(commands::metrics::MetricsArgs),
-    /// Exact graph edit distance between two policies' compiled structures, with the edit script.
+    /// Exact graph edit distance between two policies' compiled structures, with edit scripts.
     Diff(commands::diff::DiffArgs),
     /// Check that the BT, the FSM and the HFSM choose the same action in every valuation.
     Verify(commands::verify::VerifyArgs),

@@ -92,7 +92,8 @@ impl Unproved {
     pub fn describe(&self) -> String {
         match self {
             Unproved::Budget { budget } => {
-                format!("not proved within the budget of {budget} node expansions; raise --budget")
+                let plural = if *budget == 1 { "" } else { "s" };
+                format!("not proved within the budget of {budget} node expansion{plural}; raise --budget")
             }
             Unproved::TooLarge { pairs, limit } => format!(
                 "not proved: the exact search was not run, the graphs have {pairs} node pairs \

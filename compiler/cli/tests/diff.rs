@@ -1,11 +1,12 @@
-//! `policyc diff`'s edit scripts as printed: applying a script to the old graph, edit by edit,
-//! then renaming its nodes by the printed mapping gives the new graph (with labels when the
-//! script follows the labeled mapping, up to labels when it follows the unlabeled one), and the
-//! script has as many edits as the distances it is printed for. For every pair of the README's
-//! diff table and every target, from the table output and from the JSON, which must agree.
+//! `policyc diff`: its edit scripts as printed — applying a script to the old graph, edit by
+//! edit, then renaming its nodes by the printed mapping gives the new graph (with labels when
+//! the script follows the labeled mapping, up to labels when it follows the unlabeled one), and
+//! the script has as many edits as the distances it is printed for; for every pair of the
+//! README's diff table and every target, from the table output and from the JSON, which must
+//! agree — and what it says of a distance it does not prove.
 
 mod common;
-use common::{policyc, root, stderr, stdout};
+use common::{fresh_dir, policyc, root, stderr, stdout};
 use policyc_ir::ged::Graph;
 use policyc_ir::metrics::{target_graph, Target};
 use policyc_sema::{analyze, Options, Stdlib};
@@ -333,4 +334,65 @@ fn renumbered_nodes_are_mapped_and_added_nodes_primed() {
         assert!(text.contains(line), "{line:?} in\n{text}");
     }
     assert!(!text.contains("budget"), "{text}");
+}
+
+/// `entity cube1, …, cubeN: Object` fetched to one station.
+fn many_cubes(dir: &std::path::Path, cubes: usize) -> String {
+    let names: Vec<String> = (1..=cubes).map(|i| format!("cube{i}")).collect();
+    let text = format!(
+        "use moma\n\nentity {}: Object\nentity delivery: Location\n\ntask Many {{\n    goal ObjectAt(o, delivery) for o: Object\n}}\n",
+        names.join(", ")
+    );
+    let path = dir.join(format!("many{cubes}.pol"));
+    std::fs::write(&path, text).expect("write");
+    path.display().to_string()
+}
+
+/// Graphs too large for the exact search (FSMs of 202 and 206 states: 41,612 node pairs, above
+/// 40,000): the labeled distance is only bounds, and the output says the search was not run
+/// instead of asking for a budget that would not help; JSON says why.
+#[test]
+fn a_distance_the_search_cannot_reach_says_why() {
+    let dir = fresh_dir("diff", "too-large");
+    let (old, new) = (many_cubes(&dir, 50), many_cubes(&dir, 51));
+    let out = policyc(&["diff", &old, &new, "--target", "fsm"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("unlabeled GED: 20 (exact)\n"), "{text}");
+    assert!(
+        text.contains(
+            "labeled GED:   between 20 and 22 (not proved: the exact search was not run, the graphs have \
+             41612 node pairs (its limit is 40000); a larger --budget does not change that)\n"
+        ),
+        "{text}"
+    );
+    assert!(!text.contains("raise --budget"), "{text}");
+    let json = policyc(&["diff", &old, &new, "--target", "fsm", "--format", "json"]);
+    let value: serde_json::Value = serde_json::from_str(&stdout(&json)).expect("JSON");
+    assert_eq!(value["labeled"]["exact"], false);
+    assert_eq!(
+        value["labeled"]["unproved"],
+        serde_json::json!({"reason": "too-large", "pairs": 41612, "limit": 40000})
+    );
+    assert!(value["unlabeled"].get("unproved").is_none(), "{value}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A budget too small for the proof: both bounds, and the advice to raise the budget, which
+/// would help (the default proves it).
+#[test]
+fn a_budget_too_small_for_the_proof_says_so() {
+    let args = ["diff", "examples/five_cubes.pol", "examples/five_cubes_recharge.pol", "--target", "hfsm"];
+    let out = policyc(&[&args[..], &["--budget", "1"]].concat());
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.contains(
+            "unlabeled GED: between 12 and 14 (not proved within the budget of 1 node expansion; raise --budget)\n"
+        ),
+        "{text}"
+    );
+    let json = policyc(&[&args[..], &["--budget", "1", "--format", "json"]].concat());
+    let value: serde_json::Value = serde_json::from_str(&stdout(&json)).expect("JSON");
+    assert_eq!(value["unlabeled"]["unproved"], serde_json::json!({"reason": "budget", "budget": 1}));
 }
