@@ -211,7 +211,8 @@ type Named = (Vec<(String, String)>, Vec<(String, String, String)>);
 
 fn named(graph: &Graph, labeled: bool) -> Named {
     let label = |l: &str| if labeled { l.to_string() } else { String::new() };
-    let mut nodes: Vec<(String, String)> = graph.nodes.iter().map(|n| (n.name.clone(), label(&n.label))).collect();
+    let mut nodes: Vec<(String, String)> =
+        graph.nodes.iter().map(|n| (n.name.clone(), label(&n.label))).collect();
     let name = |i: usize| graph.nodes[i].name.clone();
     let mut edges: Vec<(String, String, String)> =
         graph.edges.iter().map(|e| (name(e.source), name(e.target), label(&e.label))).collect();

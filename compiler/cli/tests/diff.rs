@@ -362,7 +362,8 @@ fn a_distance_the_search_cannot_reach_says_why() {
     assert!(
         text.contains(
             "labeled GED:   between 20 and 22 (not proved: the exact search was not run, the graphs have \
-             41612 node pairs (its limit is 40000); a larger --budget does not change that)\n"
+             408 nodes and 41612 node pairs (its limits are 600 and 40000); a larger --budget does not \
+             change that)\n"
         ),
         "{text}"
     );
@@ -372,7 +373,7 @@ fn a_distance_the_search_cannot_reach_says_why() {
     assert_eq!(value["labeled"]["exact"], false);
     assert_eq!(
         value["labeled"]["unproved"],
-        serde_json::json!({"reason": "too-large", "pairs": 41612, "limit": 40000})
+        serde_json::json!({"reason": "too-large", "nodes": 408, "pairs": 41612, "node_limit": 600, "pair_limit": 40000})
     );
     assert!(value["unlabeled"].get("unproved").is_none(), "{value}");
     let _ = std::fs::remove_dir_all(&dir);

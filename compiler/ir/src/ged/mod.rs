@@ -83,7 +83,9 @@ pub enum Unproved {
     /// The search ran out of its budget of node expansions: a larger budget may prove it.
     Budget { budget: u64 },
     /// The graphs are too large for the exact search, which was not run: a budget cannot help.
-    TooLarge { pairs: u64, limit: u64 },
+    /// Its limits: nodes (both graphs together: one g1 node per level of the search) and node
+    /// pairs (g1 × g2: each expansion looks at the frontier's candidate pairs).
+    TooLarge { nodes: u64, pairs: u64, node_limit: u64, pair_limit: u64 },
 }
 
 impl Unproved {
@@ -95,9 +97,10 @@ impl Unproved {
                 let plural = if *budget == 1 { "" } else { "s" };
                 format!("not proved within the budget of {budget} node expansion{plural}; raise --budget")
             }
-            Unproved::TooLarge { pairs, limit } => format!(
-                "not proved: the exact search was not run, the graphs have {pairs} node pairs \
-                 (its limit is {limit}); a larger --budget does not change that"
+            Unproved::TooLarge { nodes, pairs, node_limit, pair_limit } => format!(
+                "not proved: the exact search was not run, the graphs have {nodes} nodes and {pairs} \
+                 node pairs (its limits are {node_limit} and {pair_limit}); a larger --budget does not \
+                 change that"
             ),
         }
     }
@@ -130,6 +133,9 @@ const ASSIGNMENT_LIMIT: usize = 400;
 /// Above this many node pairs (g1 nodes × g2 nodes) branch-and-bound is not attempted: one
 /// expansion looks at every candidate pair of the frontier.
 pub const SEARCH_PAIR_LIMIT: u64 = 40_000;
+/// Above this many nodes (both graphs together) branch-and-bound is not attempted: it recurses
+/// one level per g1 node.
+pub const SEARCH_NODE_LIMIT: u64 = 600;
 
 /// The graph edit distance between `g1` and `g2`, proved where possible within the budget.
 pub fn ged(g1: &Graph, g2: &Graph, options: GedOptions) -> GedResult {
@@ -149,6 +155,7 @@ pub(crate) fn ged_prepared(p1: &Prepared, p2: &Prepared, options: GedOptions) ->
 struct Limits {
     assignment: usize,
     assignment_in_search: usize,
+    search_nodes: u64,
     search_pairs: u64,
 }
 
@@ -156,6 +163,7 @@ impl Limits {
     const DEFAULT: Limits = Limits {
         assignment: ASSIGNMENT_LIMIT,
         assignment_in_search: ASSIGNMENT_LIMIT,
+        search_nodes: SEARCH_NODE_LIMIT,
         search_pairs: SEARCH_PAIR_LIMIT,
     };
 }
@@ -197,8 +205,14 @@ fn ged_prepared_with(p1: &Prepared, p2: &Prepared, options: GedOptions, limits: 
     }
     let pairs = p1.n as u64 * p2.n as u64;
     let mut unproved = None;
-    if lower < upper && pairs > limits.search_pairs {
-        unproved = Some(Unproved::TooLarge { pairs, limit: limits.search_pairs });
+    let nodes = total_nodes as u64;
+    if lower < upper && (pairs > limits.search_pairs || nodes > limits.search_nodes) {
+        unproved = Some(Unproved::TooLarge {
+            nodes,
+            pairs,
+            node_limit: limits.search_nodes,
+            pair_limit: limits.search_pairs,
+        });
     } else if lower < upper {
         let mut search = Search::new(
             p1,
@@ -305,7 +319,12 @@ mod tests {
     #[test]
     fn search_without_the_assignment_bound_equals_brute_force() {
         let mut rng = Rng(0xC0FF_EE00_1234_5678);
-        let limits = Limits { assignment: 0, assignment_in_search: 0, search_pairs: SEARCH_PAIR_LIMIT };
+        let limits = Limits {
+            assignment: 0,
+            assignment_in_search: 0,
+            search_nodes: SEARCH_NODE_LIMIT,
+            search_pairs: SEARCH_PAIR_LIMIT,
+        };
         let mut searched = 0;
         for case in 0..300 {
             let g1 = random_graph(&mut rng, 6);
@@ -332,7 +351,12 @@ mod tests {
     #[test]
     fn too_large_for_the_search_says_why() {
         let mut rng = Rng(99);
-        let limits = Limits { assignment: 0, assignment_in_search: 0, search_pairs: 4 };
+        let limits = Limits {
+            assignment: 0,
+            assignment_in_search: 0,
+            search_nodes: SEARCH_NODE_LIMIT,
+            search_pairs: 4,
+        };
         for _ in 0..50 {
             let g1 = random_graph(&mut rng, 6);
             let g2 = random_graph(&mut rng, 6);
@@ -345,7 +369,11 @@ mod tests {
                 continue;
             }
             let pairs = (g1.nodes.len() * g2.nodes.len()) as u64;
-            assert_eq!(result.unproved, Some(Unproved::TooLarge { pairs, limit: 4 }));
+            let nodes = (g1.nodes.len() + g2.nodes.len()) as u64;
+            assert_eq!(
+                result.unproved,
+                Some(Unproved::TooLarge { nodes, pairs, node_limit: SEARCH_NODE_LIMIT, pair_limit: 4 })
+            );
             let text = result.unproved.map(|u| u.describe()).unwrap_or_default();
             assert!(text.contains("not run") && !text.contains("raise"), "{text}");
             return;

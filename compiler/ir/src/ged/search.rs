@@ -315,7 +315,8 @@ pub(super) struct Search<'a> {
     g1: &'a Prepared,
     g2: &'a Prepared,
     labeled: bool,
-    /// Compute the assignment bound at every node of the search (small graphs).
+    /// Compute the assignment bound where the gap is at least [`ASSIGNMENT_GAP`] (graphs up to
+    /// 400 nodes).
     assignment: bool,
     parity: u64,
     pub(super) best_cost: u64,
@@ -399,7 +400,6 @@ impl<'a> Search<'a> {
     }
 
     /// The bound of a partial mapping from its costs and what is left.
-    #[allow(clippy::too_many_arguments)]
     fn bound(
         &self,
         cost: u64,
@@ -704,8 +704,7 @@ impl<'a> Search<'a> {
 
     /// The g1 node to branch on and its candidates below the best cost, best first; `None`
     /// when some g1 node has no candidate left (the branch is closed).
-    #[allow(clippy::type_complexity)]
-    fn branch(&self) -> Option<(usize, Vec<(u64, Option<u32>, (u64, u64))>)> {
+    fn branch(&self) -> Option<(usize, Vec<Candidate>)> {
         let (g1, g2) = (self.g1, self.g2);
         let unassigned: Vec<usize> = (0..g1.n).filter(|&u| self.partial.map1[u].is_none()).collect();
         let mut frontier: Vec<usize> =
@@ -719,7 +718,7 @@ impl<'a> Search<'a> {
         let free: Vec<u32> =
             (0..g2.n as u32).filter(|&v| self.partial.inverse[v as usize].is_none()).collect();
         let settled2: Vec<Settled> = free.iter().map(|&v| self.settled2(v as usize)).collect();
-        let mut best: Option<(usize, Vec<(u64, Option<u32>, (u64, u64))>)> = None;
+        let mut best: Option<(usize, Vec<Candidate>)> = None;
         for &u in &frontier {
             let s1 = self.settled1(u);
             let mut candidates = Vec::new();
@@ -755,6 +754,10 @@ impl<'a> Search<'a> {
         Some((u, candidates))
     }
 }
+
+/// A candidate of the branching node: the bound after assigning it, the target (`None`:
+/// deletion), and the assignment's exact (labeled, unlabeled) cost.
+type Candidate = (u64, Option<u32>, (u64, u64));
 
 /// Sorted labels as (label, count).
 fn run_lengths(mut labels: Vec<u32>) -> Vec<(u32, u32)> {
