@@ -67,9 +67,42 @@ impl GuardId {
 pub enum Formula {
     Const(bool),
     Atom(GroundAtom),
+    /// The skill of this ground action gave up: its `retry` is exhausted and its activation
+    /// goes on (README "Retry, backoff, timeout"). The BT's action node then fails on every
+    /// tick, so what the BT ticks next depends on it. Only skills with `retry` have one.
+    GaveUp(GroundAction),
     Not(GuardId),
     And(Vec<GuardId>),
     Or(Vec<GuardId>),
+}
+
+/// The values of a guard's leaves: the ground conditions, and which skills gave up. A closure
+/// over atoms is a valuation in which no skill gave up (every guard of a policy without
+/// `retry`).
+pub trait Valuation {
+    fn atom(&mut self, atom: &GroundAtom) -> bool;
+    fn gave_up(&mut self, action: &GroundAction) -> bool {
+        let _ = action;
+        false
+    }
+}
+
+impl<F: FnMut(&GroundAtom) -> bool + ?Sized> Valuation for F {
+    fn atom(&mut self, atom: &GroundAtom) -> bool {
+        self(atom)
+    }
+}
+
+/// A valuation of both kinds of leaf: `conditions` for the atoms, `gave_up` for the skills.
+pub struct WithGiveUps<A, G>(pub A, pub G);
+
+impl<A: FnMut(&GroundAtom) -> bool, G: FnMut(&GroundAction) -> bool> Valuation for WithGiveUps<A, G> {
+    fn atom(&mut self, atom: &GroundAtom) -> bool {
+        (self.0)(atom)
+    }
+    fn gave_up(&mut self, action: &GroundAction) -> bool {
+        (self.1)(action)
+    }
 }
 
 /// Hash-consed arena of guard formulas, simplified as they are built (constants folded,
@@ -106,6 +139,7 @@ enum Anchor {
 #[derive(Clone, Copy)]
 enum FormulaRef<'a> {
     Atom(&'a GroundAtom),
+    GaveUp(&'a GroundAction),
     Not(GuardId),
     And(&'a [GuardId]),
     Or(&'a [GuardId]),
@@ -115,6 +149,7 @@ impl FormulaRef<'_> {
     fn matches(self, formula: &Formula) -> bool {
         match (self, formula) {
             (FormulaRef::Atom(a), Formula::Atom(b)) => a == b,
+            (FormulaRef::GaveUp(a), Formula::GaveUp(b)) => a == b,
             (FormulaRef::Not(a), Formula::Not(b)) => a == *b,
             (FormulaRef::And(a), Formula::And(b)) | (FormulaRef::Or(a), Formula::Or(b)) => a == b.as_slice(),
             _ => false,
@@ -124,6 +159,7 @@ impl FormulaRef<'_> {
     fn to_formula(self) -> Formula {
         match self {
             FormulaRef::Atom(atom) => Formula::Atom(atom.clone()),
+            FormulaRef::GaveUp(action) => Formula::GaveUp(action.clone()),
             FormulaRef::Not(inner) => Formula::Not(inner),
             FormulaRef::And(operands) => Formula::And(operands.to_vec()),
             FormulaRef::Or(operands) => Formula::Or(operands.to_vec()),
@@ -136,6 +172,7 @@ impl FormulaRef<'_> {
                 Some(entity) => Anchor::Entity(entity.0),
                 None => Anchor::BareAtom,
             },
+            FormulaRef::GaveUp(_) => Anchor::Hashed,
             FormulaRef::Not(inner) => Anchor::Operand(inner.0),
             FormulaRef::And(operands) | FormulaRef::Or(operands) => {
                 operands.iter().map(|g| g.0).max().map_or(Anchor::Hashed, Anchor::Operand)
@@ -259,6 +296,11 @@ impl Guards {
         self.intern(FormulaRef::Atom(atom))
     }
 
+    /// "The skill of `action` gave up" (see [`Formula::GaveUp`]).
+    pub fn gave_up(&mut self, action: &GroundAction) -> GuardId {
+        self.intern(FormulaRef::GaveUp(action))
+    }
+
     pub fn not(&mut self, id: GuardId) -> GuardId {
         match self.formula(id) {
             Formula::Const(value) => {
@@ -344,12 +386,13 @@ impl Guards {
 
     /// The value of every formula in the arena under one valuation (index = [`GuardId`]).
     /// Linear in the arena; the way to evaluate many guards on one tick.
-    pub fn evaluate_all(&self, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> Vec<bool> {
+    pub fn evaluate_all(&self, holds: &mut dyn Valuation) -> Vec<bool> {
         let mut values: Vec<bool> = Vec::with_capacity(self.nodes.len());
         for formula in &self.nodes {
             let value = match formula {
                 Formula::Const(value) => *value,
-                Formula::Atom(atom) => holds(atom),
+                Formula::Atom(atom) => holds.atom(atom),
+                Formula::GaveUp(action) => holds.gave_up(action),
                 Formula::Not(inner) => !values[inner.index()],
                 Formula::And(children) => children.iter().all(|c| values[c.index()]),
                 Formula::Or(children) => children.iter().any(|c| values[c.index()]),
@@ -361,7 +404,7 @@ impl Guards {
 
     /// The value of one guard, visiting only the formulas it uses (iterative: shared chains can
     /// be thousands deep).
-    pub fn holds(&self, id: GuardId, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> bool {
+    pub fn holds(&self, id: GuardId, holds: &mut dyn Valuation) -> bool {
         let mut memo: HashMap<GuardId, bool> = HashMap::default();
         let mut stack: Vec<(GuardId, bool)> = vec![(id, false)];
         while let Some((current, children_done)) = stack.pop() {
@@ -372,7 +415,7 @@ impl Guards {
             let children: &[GuardId] = match formula {
                 Formula::Not(inner) => std::slice::from_ref(inner),
                 Formula::And(children) | Formula::Or(children) => children,
-                Formula::Const(_) | Formula::Atom(_) => &[],
+                Formula::Const(_) | Formula::Atom(_) | Formula::GaveUp(_) => &[],
             };
             if !children_done && children.iter().any(|c| !memo.contains_key(c)) {
                 stack.push((current, true));
@@ -381,7 +424,8 @@ impl Guards {
             }
             let value = match formula {
                 Formula::Const(value) => *value,
-                Formula::Atom(atom) => holds(atom),
+                Formula::Atom(atom) => holds.atom(atom),
+                Formula::GaveUp(action) => holds.gave_up(action),
                 Formula::Not(inner) => !memo[inner],
                 Formula::And(children) => children.iter().all(|c| memo[c]),
                 Formula::Or(children) => children.iter().any(|c| memo[c]),
@@ -401,9 +445,30 @@ impl Guards {
                 continue;
             }
             match self.formula(current) {
-                Formula::Const(_) => {}
+                Formula::Const(_) | Formula::GaveUp(_) => {}
                 Formula::Atom(atom) => {
                     out.insert(atom.clone());
+                }
+                Formula::Not(inner) => stack.push(*inner),
+                Formula::And(children) | Formula::Or(children) => stack.extend(children),
+            }
+        }
+        out
+    }
+
+    /// Every skill whose giving up a guard reads, in order (empty without `retry`).
+    pub fn give_ups(&self, id: GuardId) -> BTreeSet<GroundAction> {
+        let mut out = BTreeSet::new();
+        let mut seen: BTreeSet<GuardId> = BTreeSet::new();
+        let mut stack = vec![id];
+        while let Some(current) = stack.pop() {
+            if !seen.insert(current) {
+                continue;
+            }
+            match self.formula(current) {
+                Formula::Const(_) | Formula::Atom(_) => {}
+                Formula::GaveUp(action) => {
+                    out.insert(action.clone());
                 }
                 Formula::Not(inner) => stack.push(*inner),
                 Formula::And(children) | Formula::Or(children) => stack.extend(children),
@@ -454,6 +519,14 @@ impl Guards {
                 out.push_str(&format!("{}({})", model.condition(atom.condition).name, args.join(", ")));
             }
             Formula::Atom(atom) => out.push_str(&model.atom_name(atom)),
+            Formula::GaveUp(action) if syntax == GuardSyntax::Ecmascript => {
+                // The SCXML datamodel's flag (see the SCXML emitter's `<datamodel>`).
+                out.push_str(&format!("gaveUp['{}']", model.action_name(action)));
+            }
+            Formula::GaveUp(action) => {
+                out.push_str(&model.action_name(action));
+                out.push_str(if syntax == GuardSyntax::Words { " gave up" } else { ".gave_up" });
+            }
             Formula::Not(inner) => {
                 out.push_str(not);
                 self.write_operand(*inner, model, syntax, out);
@@ -510,7 +583,7 @@ impl<'a> GuardPrinter<'a> {
         let mut leaves: Vec<u32> = Vec::with_capacity(guards.len());
         for formula in &guards.nodes {
             let count = match formula {
-                Formula::Const(_) | Formula::Atom(_) => 1,
+                Formula::Const(_) | Formula::Atom(_) | Formula::GaveUp(_) => 1,
                 Formula::Not(inner) => leaves[inner.index()],
                 Formula::And(children) | Formula::Or(children) => {
                     children.iter().fold(0u32, |sum, c| sum.saturating_add(leaves[c.index()])).min(cap)
@@ -605,7 +678,7 @@ impl<'a> GuardPrinter<'a> {
                         self.write_operand(operand, &mut text);
                     }
                 }
-                Formula::Const(_) | Formula::Atom(_) => {
+                Formula::Const(_) | Formula::Atom(_) | Formula::GaveUp(_) => {
                     self.guards.write_formula(id, self.model, self.syntax, &mut text);
                 }
             }
@@ -645,6 +718,10 @@ pub enum StateKind {
     Selector,
     /// The task's outcome: every goal holds. Reaching it ends the FSM.
     Success,
+    /// The task failed for good: a skill with `retry` gave up and nothing else remains (the BT's
+    /// root fails through it). Reaching it ends the FSM with `failure`. Only FSMs of policies
+    /// with `retry` have one.
+    Failure,
 }
 
 impl StateKind {
@@ -655,6 +732,7 @@ impl StateKind {
             StateKind::Connected { .. } => "Connected",
             StateKind::Selector => "Selector",
             StateKind::Success => "Success",
+            StateKind::Failure => "Failure",
         }
     }
 
@@ -664,7 +742,7 @@ impl StateKind {
             StateKind::Step { action, .. }
             | StateKind::Alternative { action, .. }
             | StateKind::Connected { action, .. } => Some(action),
-            StateKind::Selector | StateKind::Success => None,
+            StateKind::Selector | StateKind::Success | StateKind::Failure => None,
         }
     }
 }
@@ -689,6 +767,8 @@ pub enum GuardRole {
     Select,
     /// SELECTOR → SUCCESS: every goal holds (the BT's root returns Success).
     Done,
+    /// SELECTOR → FAILURE: the BT's root fails because a skill with `retry` gave up.
+    GiveUp,
     /// Any state → a connected state: its `always` goal is false. Checked before the state's own
     /// transitions, highest priority first.
     Preempt,
@@ -711,6 +791,7 @@ impl Trigger {
             Trigger::Outcome(outcome) => outcome.name(),
             Trigger::Guard { role: GuardRole::Select, .. } => "select",
             Trigger::Guard { role: GuardRole::Done, .. } => "done",
+            Trigger::Guard { role: GuardRole::GiveUp, .. } => "give_up",
             Trigger::Guard { role: GuardRole::Preempt, .. } => "preempt",
         }
     }
@@ -772,6 +853,11 @@ pub struct Fsm {
     /// calls for), the first step for the sequential FSM (SUCCESS if the plan is empty).
     pub initial: StateId,
     pub plan: NominalPlan,
+    /// For each ground action whose skill has `retry`: when the BT would still reach one of its
+    /// nodes (its reach formula). A skill that gave up stays given up while this holds at the
+    /// SELECTOR, as the BT keeps failing its node while the tick reaches it; empty without
+    /// `retry`.
+    pub give_up_scopes: Vec<(GroundAction, GuardId)>,
 }
 
 /// The labels of one edge of the metrics graph: every transition between one (source, target)
@@ -878,7 +964,7 @@ impl Fsm {
     pub fn maybe_preemption(
         &self,
         source: StateId,
-        holds: &mut dyn FnMut(&GroundAtom) -> bool,
+        holds: &mut dyn Valuation,
     ) -> Option<&Transition> {
         self.outgoing(source).find(|t| match t.trigger {
             Trigger::Guard { guard, role: GuardRole::Preempt } => self.guards.holds(guard, holds),
@@ -894,7 +980,7 @@ impl Fsm {
 
     /// The SELECTOR's decision: preemptions (priority order), then SUCCESS and the steps. This
     /// is what `verify` compares with the BT; the runtime calls it when in SELECTOR.
-    pub fn selector_choice(&self, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> SelectorChoice {
+    pub fn selector_choice(&self, holds: &mut dyn Valuation) -> SelectorChoice {
         let Some(selector) = self.maybe_selector() else {
             return SelectorChoice::Nothing;
         };

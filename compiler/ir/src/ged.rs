@@ -523,10 +523,12 @@ impl<'m> FsmLabels<'m> {
             StateKind::Connected { .. } => 2,
             StateKind::Selector => 3,
             StateKind::Success => 4,
+            StateKind::Failure => 5,
         };
         let key = match kind.action() {
             Some(action) => self.keys.action(action),
             None if matches!(kind, StateKind::Selector) => self.keys.word(Word::SelectorLabel),
+            None if matches!(kind, StateKind::Failure) => self.keys.word(Word::FailureLabel),
             None => self.keys.word(Word::SuccessLabel),
         }
         .tagged(tag);

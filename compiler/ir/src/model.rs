@@ -79,10 +79,62 @@ pub struct SkillDef {
     pub del: Vec<AtomPattern>,
     /// Lower is tried first among achievers of one condition (default 1).
     pub cost: f64,
+    /// `retry`, `backoff`, `timeout`; all absent for a plain skill.
+    pub decorators: Decorators,
     /// Span of the skill's name.
     pub span: Span,
     /// Span of the whole declaration.
     pub decl_span: Span,
+}
+
+/// How a skill's execution is wrapped (README "Retry, backoff, timeout"): the same for every
+/// target, executed by the runtime's engine on the world's clock.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
+pub struct Decorators {
+    /// `retry N`: N more attempts after a failure; then the failure is final for the activation.
+    /// `None`: no `retry` clause, a failure is reported and the skill restarts on a later tick.
+    pub retry: Option<u32>,
+    /// `backoff D`: milliseconds to wait before each retry (0 without the clause).
+    pub backoff_ms: u64,
+    /// `timeout D`: an attempt running this many milliseconds is cancelled and fails.
+    pub timeout_ms: Option<u64>,
+}
+
+impl Decorators {
+    /// No clause: the skill runs as a plain action (every figure of the paper).
+    pub fn is_plain(&self) -> bool {
+        self.retry.is_none() && self.timeout_ms.is_none()
+    }
+
+    /// Whether a failure can become final (a `retry` clause).
+    pub fn has_retry(&self) -> bool {
+        self.retry.is_some()
+    }
+
+    /// `retry 2 backoff 1s timeout 30s`, the clauses as a policy writes them (empty when plain).
+    pub fn describe(&self) -> String {
+        let mut parts = Vec::new();
+        if let Some(retry) = self.retry {
+            parts.push(format!("retry {retry}"));
+            if self.backoff_ms > 0 {
+                parts.push(format!("backoff {}", format_duration_ms(self.backoff_ms)));
+            }
+        }
+        if let Some(timeout) = self.timeout_ms {
+            parts.push(format!("timeout {}", format_duration_ms(timeout)));
+        }
+        parts.join(" ")
+    }
+}
+
+/// `1500ms` → `1.5s`, `500` → `500ms`, `2000` → `2s`: the shortest exact spelling.
+pub fn format_duration_ms(ms: u64) -> String {
+    if ms >= 1000 && ms % 100 == 0 {
+        let seconds = ms as f64 / 1000.0;
+        format!("{seconds}s")
+    } else {
+        format!("{ms}ms")
+    }
 }
 
 /// A condition applied to entities: `ObjectAt(cube, delivery)`.

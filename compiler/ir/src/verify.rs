@@ -5,14 +5,18 @@
 //! the root's Success/Failure. For the FSM it is the SELECTOR's choice (preemptions into
 //! connected states first): a step or connected state's action, SUCCESS, or nothing (the BT
 //! would fail). Valuations are enumerated exhaustively up to 2^20, sampled with a seed above.
+//!
+//! With `retry`, a valuation also says which skills gave up (their action node fails at once,
+//! see [`crate::lower::reach`]), and "the root fails for good" ([`Decision::GaveUp`]: the FSM's
+//! FAILURE state) is a decision of its own.
 
 use crate::HashMap;
 
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::fsm::{Fsm, SelectorChoice, StateKind, Transition};
+use crate::fsm::{Fsm, SelectorChoice, StateKind, Transition, WithGiveUps};
 use crate::hfsm::{ContainerKind, Hfsm, Outcome};
-use crate::lower::{lower_fsm, lower_hfsm, tick_memoryless, AtomTable};
-use crate::model::{GroundAtom, Model};
+use crate::lower::{lower_fsm, lower_hfsm, tick_memoryless_with, AtomTable};
+use crate::model::{GroundAction, GroundAtom, Model};
 
 /// What one tick decides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,6 +25,8 @@ pub enum Decision {
     Action(NodeId),
     Success,
     Failure,
+    /// The root fails because a skill with `retry` gave up: the run ends with `failure`.
+    GaveUp,
 }
 
 impl Decision {
@@ -33,6 +39,7 @@ impl Decision {
             },
             Decision::Success => "Success".to_string(),
             Decision::Failure => "Failure".to_string(),
+            Decision::GaveUp => "Failure (a skill gave up)".to_string(),
         }
     }
 }
@@ -57,6 +64,8 @@ impl Checked {
 pub struct Counterexample {
     /// Every ground condition of the BT with its value.
     pub valuation: Vec<(GroundAtom, bool)>,
+    /// The skills with `retry` that gave up in this valuation.
+    pub gave_up: Vec<GroundAction>,
     pub bt: Decision,
     pub other: Decision,
     pub target: Checked,
@@ -65,8 +74,9 @@ pub struct Counterexample {
 impl Counterexample {
     /// `RobotAt(cube)=true, InHand(cube)=false: bt ticks Pick(cube), fsm ticks MoveTo(cube)`.
     pub fn describe(&self, bt: &Bt, model: &Model) -> String {
-        let valuation: Vec<String> =
+        let mut valuation: Vec<String> =
             self.valuation.iter().map(|(atom, value)| format!("{}={value}", model.atom_name(atom))).collect();
+        valuation.extend(self.gave_up.iter().map(|action| format!("{} gave up", model.action_name(action))));
         format!(
             "{}: bt ticks {}, {} ticks {}",
             valuation.join(", "),
@@ -104,46 +114,58 @@ pub struct VerifyReport {
     pub counterexample: Option<Counterexample>,
 }
 
-/// The BT's decision under `values` (indexed like `atoms`).
-fn bt_decision(bt: &Bt, index: &HashMap<&GroundAtom, usize>, values: &[bool]) -> Decision {
-    let tick = tick_memoryless(bt, &mut |atom| index.get(atom).is_some_and(|&i| values[i]));
+/// One valuation: the conditions (indexed like the [`AtomTable`]) and which skills gave up
+/// (indexed like the BT's actions with `retry`).
+struct Valuation<'v> {
+    atoms: &'v HashMap<&'v GroundAtom, usize>,
+    give_ups: &'v HashMap<&'v GroundAction, usize>,
+    values: &'v [bool],
+    gave_up: &'v [bool],
+}
+
+impl Valuation<'_> {
+    fn atom(&self, atom: &GroundAtom) -> bool {
+        self.atoms.get(atom).is_some_and(|&i| self.values[i])
+    }
+
+    fn gave_up(&self, action: &GroundAction) -> bool {
+        self.give_ups.get(action).is_some_and(|&i| self.gave_up[i])
+    }
+}
+
+/// The BT's decision under one valuation.
+fn bt_decision(bt: &Bt, valuation: &Valuation) -> Decision {
+    let (tick, gave_up) = tick_memoryless_with(
+        bt,
+        &mut WithGiveUps(|atom: &GroundAtom| valuation.atom(atom), |action: &GroundAction| valuation.gave_up(action)),
+    );
     match (tick.outcome, tick.action) {
         (Outcome::Running, Some(node)) => Decision::Action(node),
         (Outcome::Success, _) => Decision::Success,
+        _ if gave_up => Decision::GaveUp,
         _ => Decision::Failure,
     }
 }
 
-/// The FSM's SELECTOR decision; `selector`: its transitions in check order, looked up once
-/// (a scan of every transition per valuation made `verify` cubic in the `always` goals).
-fn fsm_decision(
-    fsm: &Fsm,
-    selector: &[&Transition],
-    index: &HashMap<&GroundAtom, usize>,
-    values: &[bool],
-) -> Decision {
-    let guard_values = fsm.guards.evaluate_all(&mut |atom| index.get(atom).is_some_and(|&i| values[i]));
-    match Fsm::choice_among(selector.iter().copied(), &guard_values) {
-        SelectorChoice::Enter(state) => match fsm.state(state).kind {
-            StateKind::Success => Decision::Success,
-            StateKind::Selector => Decision::Failure,
-            _ => Decision::Action(fsm.state(state).bt_node),
-        },
-        SelectorChoice::Nothing => Decision::Failure,
-    }
-}
-
-fn hfsm_decision(hfsm: &Hfsm, index: &HashMap<&GroundAtom, usize>, values: &[bool]) -> Decision {
+fn hfsm_decision(hfsm: &Hfsm, valuation: &Valuation) -> Decision {
     let mut ticked: Option<NodeId> = None;
+    // Whether the last leaf entered was a skill that gave up (its failure is the root's).
+    let mut last_gave_up = false;
     let outcome = hfsm.tick(&mut |_, container| match &container.kind {
         ContainerKind::Condition(atom) => {
-            if index.get(atom).is_some_and(|&i| values[i]) {
+            last_gave_up = false;
+            if valuation.atom(atom) {
                 Outcome::Success
             } else {
                 Outcome::Failure
             }
         }
+        ContainerKind::Action(action) if valuation.gave_up(action) => {
+            last_gave_up = true;
+            Outcome::Failure
+        }
         ContainerKind::Action(_) => {
+            last_gave_up = false;
             ticked.get_or_insert(container.bt_node);
             Outcome::Running
         }
@@ -152,29 +174,65 @@ fn hfsm_decision(hfsm: &Hfsm, index: &HashMap<&GroundAtom, usize>, values: &[boo
     match (outcome, ticked) {
         (Outcome::Running, Some(node)) => Decision::Action(node),
         (Outcome::Success, _) => Decision::Success,
+        _ if last_gave_up => Decision::GaveUp,
         _ => Decision::Failure,
     }
 }
 
+/// The FSM's SELECTOR decision; `selector`: its transitions in check order, looked up once
+/// (a scan of every transition per valuation made `verify` cubic in the `always` goals).
+fn fsm_decision(fsm: &Fsm, selector: &[&Transition], valuation: &Valuation) -> Decision {
+    let guard_values = fsm.guards.evaluate_all(&mut WithGiveUps(
+        |atom: &GroundAtom| valuation.atom(atom),
+        |action: &GroundAction| valuation.gave_up(action),
+    ));
+    match Fsm::choice_among(selector.iter().copied(), &guard_values) {
+        SelectorChoice::Enter(state) => match fsm.state(state).kind {
+            StateKind::Success => Decision::Success,
+            StateKind::Failure => Decision::GaveUp,
+            StateKind::Selector => Decision::Failure,
+            _ => Decision::Action(fsm.state(state).bt_node),
+        },
+        SelectorChoice::Nothing => Decision::Failure,
+    }
+}
+
+/// The ground actions of `bt` whose skill has `retry`, in node order.
+fn actions_with_retry(bt: &Bt, model: &Model) -> Vec<GroundAction> {
+    let mut out: Vec<GroundAction> = Vec::new();
+    for node in &bt.nodes {
+        if let NodeKind::Action(action) = &node.kind {
+            let retry = model.skills.get(action.skill.index()).is_some_and(|s| s.decorators.has_retry());
+            if retry && !out.contains(action) {
+                out.push(action.clone());
+            }
+        }
+    }
+    out
+}
+
 /// Check `fsm` and `hfsm` (lowered from `bt`, possibly modified by a test) against `bt`.
-pub fn verify_targets(bt: &Bt, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -> VerifyReport {
+pub fn verify_targets(bt: &Bt, model: &Model, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -> VerifyReport {
     let atoms = AtomTable::of_bt(bt);
     let index: HashMap<&GroundAtom, usize> = atoms.atoms.iter().enumerate().map(|(i, a)| (a, i)).collect();
-    let k = atoms.len();
+    let retrying = actions_with_retry(bt, model);
+    let give_up_index: HashMap<&GroundAction, usize> = retrying.iter().enumerate().map(|(i, a)| (a, i)).collect();
+    // Every condition and every "gave up" is one bit of the valuation.
+    let k = atoms.len() + retrying.len();
     let exhaustive = k as u32 <= options.exhaustive_bits;
     let total: u64 = if exhaustive { 1u64 << k } else { options.samples };
     let mut state = options.seed | 1;
-    let mut values = vec![false; k];
+    let mut bits = vec![false; k];
     let table = fsm.outgoing_table();
     let selector: Vec<&Transition> =
         fsm.maybe_selector().map(|id| table.of(fsm, id).collect()).unwrap_or_default();
     for n in 0..total {
         if exhaustive {
-            for (bit, value) in values.iter_mut().enumerate() {
+            for (bit, value) in bits.iter_mut().enumerate() {
                 *value = (n >> bit) & 1 == 1;
             }
         } else {
-            for value in values.iter_mut() {
+            for value in bits.iter_mut() {
                 // xorshift64: seeded, reproducible sampling.
                 state ^= state << 13;
                 state ^= state >> 7;
@@ -182,19 +240,29 @@ pub fn verify_targets(bt: &Bt, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -
                 *value = state & 1 == 1;
             }
         }
-        let expected = bt_decision(bt, &index, &values);
+        let (values, gave_up) = bits.split_at(atoms.len());
+        let valuation = Valuation { atoms: &index, give_ups: &give_up_index, values, gave_up };
+        let expected = bt_decision(bt, &valuation);
         for (target, got) in [
-            (Checked::Fsm, fsm_decision(fsm, &selector, &index, &values)),
-            (Checked::Hfsm, hfsm_decision(hfsm, &index, &values)),
+            (Checked::Fsm, fsm_decision(fsm, &selector, &valuation)),
+            (Checked::Hfsm, hfsm_decision(hfsm, &valuation)),
         ] {
             if got != expected {
-                let valuation = atoms.atoms.iter().cloned().zip(values.iter().copied()).collect();
+                let conditions = atoms.atoms.iter().cloned().zip(values.iter().copied()).collect();
+                let given_up =
+                    retrying.iter().zip(gave_up).filter(|(_, &g)| g).map(|(a, _)| a.clone()).collect();
                 return VerifyReport {
                     conditions: k,
                     valuations: n + 1,
                     exhaustive,
                     seed: (!exhaustive).then_some(options.seed),
-                    counterexample: Some(Counterexample { valuation, bt: expected, other: got, target }),
+                    counterexample: Some(Counterexample {
+                        valuation: conditions,
+                        gave_up: given_up,
+                        bt: expected,
+                        other: got,
+                        target,
+                    }),
                 };
             }
         }
@@ -212,5 +280,5 @@ pub fn verify_targets(bt: &Bt, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -
 pub fn verify(bt: &Bt, model: &Model, options: VerifyOptions) -> VerifyReport {
     let fsm = lower_fsm(bt, model);
     let hfsm = lower_hfsm(bt, model);
-    verify_targets(bt, &fsm, &hfsm, options)
+    verify_targets(bt, model, &fsm, &hfsm, options)
 }

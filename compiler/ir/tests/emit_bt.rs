@@ -37,6 +37,7 @@ fn model(entity_names: &[&str]) -> Model {
         post: Vec::new(),
         del: Vec::new(),
         cost: 1.0,
+        decorators: Default::default(),
         span: span(2),
         decl_span: span(2),
     };

@@ -405,7 +405,7 @@ fn lowering_timing_probe() {
         let plan = nominal_plan(&case.bt, &case.model);
         let t_plan = t.elapsed();
         let t = std::time::Instant::now();
-        let _ = policyc_ir::lower::reach::ReachFormulas::of_bt(&case.bt);
+        let _ = policyc_ir::lower::reach::ReachFormulas::of_bt(&case.bt, &case.model);
         let t_reach = t.elapsed();
         let t = std::time::Instant::now();
         let fsm = lower_fsm(&case.bt, &case.model);
@@ -431,7 +431,7 @@ fn scaling_probe() {
         let _ = lower_hfsm(&case.bt, &case.model);
         let hfsm = t.elapsed();
         let t = std::time::Instant::now();
-        let _ = policyc_ir::lower::reach::ReachFormulas::of_bt(&case.bt);
+        let _ = policyc_ir::lower::reach::ReachFormulas::of_bt(&case.bt, &case.model);
         let reach = t.elapsed();
         let t = std::time::Instant::now();
         let _ = nominal_plan(&case.bt, &case.model);

@@ -45,7 +45,7 @@ fn a_corrupted_selector_guard_is_caught() {
         .expect("select transition");
     transition.trigger = Trigger::Guard { guard: weakened, role: GuardRole::Select };
 
-    let report = verify_targets(&case.bt, &fsm, &hfsm, VerifyOptions::default());
+    let report = verify_targets(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default());
     let counterexample = report.counterexample.expect("the corrupted guard must be caught");
     assert_eq!(counterexample.target, Checked::Fsm);
     // RobotAt(cube) true, InHand false, ObjectAt false: the BT picks, the FSM moves.
@@ -70,7 +70,7 @@ fn a_corrupted_hfsm_wire_is_caught() {
             wire.target = WireTarget::Child(1);
         }
     }
-    let report = verify_targets(&case.bt, &fsm, &hfsm, VerifyOptions::default());
+    let report = verify_targets(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default());
     let counterexample = report.counterexample.expect("caught");
     assert_eq!(counterexample.target, Checked::Hfsm);
     assert_eq!(counterexample.bt, Decision::Success);

@@ -15,6 +15,7 @@
 
 mod bodies;
 mod declare;
+mod decorators;
 mod modules;
 mod names;
 mod suggest;

@@ -83,7 +83,7 @@ pub struct ConditionDecl {
     pub span: Span,
 }
 
-/// `skill Place(o: Object, at: Location) { pre ... post ... del ... cost 2 }`
+/// `skill Place(o: Object, at: Location) { pre ... post ... del ... cost 2 retry 1 timeout 30s }`
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SkillDecl {
     pub name: Ident,
@@ -115,6 +115,42 @@ pub enum Clause {
     Atoms { kind: ClauseKind, atoms: Vec<Atom>, span: Span },
     /// `cost 2` or `cost 1.5`; `text` is the number as written (the formatter keeps it).
     Cost { value: f64, text: String, span: Span },
+    /// `retry 2`, `backoff 500ms`, `timeout 30s`: the value exactly as written (a sign, a
+    /// number, a unit); the resolver checks it, so every bad value gets its own diagnostic.
+    Decorator { kind: DecoratorKind, value: Quantity, span: Span },
+}
+
+/// The three clauses that wrap a skill's execution (README "Retry, backoff, timeout").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum DecoratorKind {
+    /// `retry N`: N more attempts after a failure.
+    Retry,
+    /// `backoff D`: wait D before each retry.
+    Backoff,
+    /// `timeout D`: an attempt running longer than D is cancelled and fails.
+    Timeout,
+}
+
+impl DecoratorKind {
+    pub fn keyword(self) -> &'static str {
+        match self {
+            DecoratorKind::Retry => "retry",
+            DecoratorKind::Backoff => "backoff",
+            DecoratorKind::Timeout => "timeout",
+        }
+    }
+}
+
+/// A value as written: `2`, `-1`, `500ms`, `1.5s`, `2h`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Quantity {
+    /// Whether a `-` came first.
+    pub negative: bool,
+    /// The digits (`1.5`).
+    pub number: String,
+    /// The letters right after the digits (`ms`), if any.
+    pub unit: Option<String>,
+    pub span: Span,
 }
 
 // Costs are parsed from decimal literals, never NaN, so equality is total in practice.
@@ -123,7 +159,7 @@ impl Eq for Clause {}
 impl Clause {
     pub fn span(&self) -> Span {
         match self {
-            Clause::Atoms { span, .. } | Clause::Cost { span, .. } => *span,
+            Clause::Atoms { span, .. } | Clause::Cost { span, .. } | Clause::Decorator { span, .. } => *span,
         }
     }
 }

@@ -126,7 +126,28 @@ codes! {
     /// skill Pick { cost 1 cost 2 }
     ///                     ^^^^^^ second `cost`
     /// ```
-    DuplicateClause = "duplicate-clause", Error, "A skill declares `cost` more than once.";
+    DuplicateClause = "duplicate-clause", Error, "A skill declares `cost`, `retry`, `backoff` or `timeout` more than once.";
+    /// ```text
+    /// skill MoveTo(target: Location) { post RobotAt(target)  timeout 30 }
+    ///                                                                ^^ `30` what? write `30s`
+    /// ```
+    InvalidDuration = "invalid-duration", Error, "A `backoff` or `timeout` value without a unit, with an unknown unit, or finer than a millisecond.";
+    /// ```text
+    /// skill Pick(o: Object) { post InHand(o)  retry -1 }
+    /// ```
+    NegativeValue = "negative-value", Error, "A `retry`, `backoff` or `timeout` value below zero.";
+    /// ```text
+    /// skill Pick(o: Object) { post InHand(o)  timeout 0s }   // every attempt would fail at once
+    /// ```
+    ZeroTimeout = "zero-timeout", Error, "`timeout 0s`: every attempt would be cancelled as it starts.";
+    /// ```text
+    /// skill Pick(o: Object) { post InHand(o)  retry 1.5 }
+    /// ```
+    InvalidRetryCount = "invalid-retry-count", Error, "`retry` takes a whole number of extra attempts (0 to 1000), without a unit.";
+    /// ```text
+    /// skill Pick(o: Object) { post InHand(o)  backoff 1s }   // no `retry`: nothing waits
+    /// ```
+    BackoffWithoutRetry = "backoff-without-retry", Warning, "`backoff` without `retry` has no effect: a skill without `retry` is restarted on the next tick, as before.";
     /// ```text
     /// task A { goal BatteryOk }
     /// task B { goal BatteryOk }   // `compile`/`run` need to know which task

@@ -6,7 +6,8 @@
 //! - one item per line at column 0; between items at most one blank line, kept where the
 //!   author put one;
 //! - a skill or task body is one clause (goal) per line, indented by 4 spaces, with the
-//!   atoms of the clauses aligned (`pre  `, `post `, `del  `, `cost `); an empty body is `{}`;
+//!   atoms of the clauses aligned (`pre  `, `post `, `del  `, `cost `; `retry`, `backoff` and
+//!   `timeout` take one space); an empty body is `{}`;
 //! - single spaces between tokens, none before `,` `:` `(` `)` nor after `(`.
 //!
 //! Comments stay where they were relative to the code: a comment on its own line stays on
@@ -133,7 +134,15 @@ impl<'a> Printer<'a> {
             _ if token.starts_item() && !self.in_body => {
                 Place::LineStart { indent: 0, comment_indent: 0, blank_line_allowed: true }
             }
-            Token::Pre | Token::Post | Token::Del | Token::Cost | Token::Goal | Token::Always
+            Token::Pre
+            | Token::Post
+            | Token::Del
+            | Token::Cost
+            | Token::Retry
+            | Token::Backoff
+            | Token::Timeout
+            | Token::Goal
+            | Token::Always
                 if self.in_body =>
             {
                 Place::LineStart { indent: INDENT, comment_indent: INDENT, blank_line_allowed: true }
@@ -254,7 +263,7 @@ impl<'a> Printer<'a> {
 fn spaces_between(previous: Option<Token>, token: Token) -> usize {
     match (previous, token) {
         (_, Token::Comma | Token::Colon | Token::LParen | Token::RParen) => 0,
-        (Some(Token::LParen), _) | (Some(Token::LBrace), Token::RBrace) => 0,
+        (Some(Token::LParen), _) | (Some(Token::LBrace), Token::RBrace) | (Some(Token::Minus), _) => 0,
         (Some(Token::Pre | Token::Del), _) => 2,
         _ => 1,
     }

@@ -43,6 +43,12 @@ pub enum Token {
     Del,
     #[token("cost")]
     Cost,
+    #[token("retry")]
+    Retry,
+    #[token("backoff")]
+    Backoff,
+    #[token("timeout")]
+    Timeout,
     #[token("task")]
     Task,
     #[token("goal")]
@@ -60,6 +66,13 @@ pub enum Token {
     Wildcard,
     #[regex(r"[0-9]+(\.[0-9]+)?")]
     Number,
+    /// A number with letters right after it: `500ms`, `2s` (and mistakes such as `2h`, which
+    /// the resolver reports with the units it knows).
+    #[regex(r"[0-9]+(\.[0-9]+)?[A-Za-z_]+")]
+    Quantity,
+    /// `-`: only meaningful as a (refused) sign of a `retry`, `backoff` or `timeout` value.
+    #[token("-")]
+    Minus,
 
     #[token("(")]
     LParen,
@@ -128,6 +141,9 @@ impl Token {
             Token::Post => "`post`",
             Token::Del => "`del`",
             Token::Cost => "`cost`",
+            Token::Retry => "`retry`",
+            Token::Backoff => "`backoff`",
+            Token::Timeout => "`timeout`",
             Token::Task => "`task`",
             Token::Goal => "`goal`",
             Token::Always => "`always`",
@@ -135,6 +151,8 @@ impl Token {
             Token::Ident => "a name",
             Token::Wildcard => "`_`",
             Token::Number => "a number",
+            Token::Quantity => "a duration",
+            Token::Minus => "`-`",
             Token::LParen => "`(`",
             Token::RParen => "`)`",
             Token::LBrace => "`{`",

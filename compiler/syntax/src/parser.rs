@@ -10,7 +10,7 @@
 
 use crate::ast::{
     self, Atom, Clause, ClauseKind, ConditionDecl, EntityDecl, ForClause, Goal, GoalKind, Ident, Item, Param,
-    SkillDecl, TaskDecl, Term, TypeDecl, UseDecl,
+    DecoratorKind, Quantity, SkillDecl, TaskDecl, Term, TypeDecl, UseDecl,
 };
 use crate::diagnostic::{sort_diagnostics, Code, Diagnostic};
 #[cfg(test)]
@@ -337,7 +337,10 @@ where
         .ignore_then(ident.clone())
         .then(optional_after(Token::LParen, params))
         .then(braced_body(clause_parser(text), |token| {
-            matches!(token, Token::Pre | Token::Post | Token::Del | Token::Cost)
+            matches!(
+                token,
+                Token::Pre | Token::Post | Token::Del | Token::Cost | Token::Retry | Token::Backoff | Token::Timeout
+            )
         }))
         .map_with(|((name, params), clauses), e| {
             Item::Skill(SkillDecl { name, params: params.unwrap_or_default(), clauses, span: e.span() })
@@ -507,7 +510,31 @@ where
         span: e.span(),
     });
 
-    atoms_clause.or(cost_clause)
+    // `retry 2`, `backoff 500ms`, `timeout -1s`: any sign, number and unit is taken here and
+    // checked by the resolver, which knows what each clause accepts.
+    let decorator_kind = just(Token::Retry)
+        .to(DecoratorKind::Retry)
+        .or(just(Token::Backoff).to(DecoratorKind::Backoff))
+        .or(just(Token::Timeout).to(DecoratorKind::Timeout));
+    let value = just(Token::Minus)
+        .or_not()
+        .then(just(Token::Number).or(just(Token::Quantity)).map_with(|_, e| e.span()))
+        .map_with(move |(minus, digits_span): (Option<Token>, Span), e| {
+            let written = text.get(digits_span.range()).unwrap_or_default();
+            let split = written.find(|c: char| c.is_ascii_alphabetic() || c == '_').unwrap_or(written.len());
+            let (number, unit) = written.split_at(split);
+            Quantity {
+                negative: minus.is_some(),
+                number: number.to_owned(),
+                unit: (!unit.is_empty()).then(|| unit.to_owned()),
+                span: e.span(),
+            }
+        });
+    let decorator_clause = decorator_kind
+        .then(value)
+        .map_with(|(kind, value), e| Clause::Decorator { kind, value, span: e.span() });
+
+    atoms_clause.or(cost_clause).or(decorator_clause)
 }
 
 /// `goal A`, `always A`, `goal A(o) for o: T`.
@@ -603,10 +630,12 @@ fn syntax_diagnostic(error: &SyntaxError, text: &str, tokens: &[SpannedToken]) -
 }
 
 /// Every token kind in the order a message lists them.
-const TOKEN_ORDER: [Token; 23] = [
+const TOKEN_ORDER: [Token; 28] = [
     Token::Ident,
     Token::Wildcard,
     Token::Number,
+    Token::Quantity,
+    Token::Minus,
     Token::Colon,
     Token::Comma,
     Token::LParen,
@@ -618,6 +647,9 @@ const TOKEN_ORDER: [Token; 23] = [
     Token::Post,
     Token::Del,
     Token::Cost,
+    Token::Retry,
+    Token::Backoff,
+    Token::Timeout,
     Token::Always,
     Token::Goal,
     Token::RBrace,
@@ -699,6 +731,8 @@ fn is_keyword(token: Token) -> bool {
         Token::Ident
             | Token::Wildcard
             | Token::Number
+            | Token::Quantity
+            | Token::Minus
             | Token::LParen
             | Token::RParen
             | Token::LBrace
@@ -729,6 +763,12 @@ mod tests {
         "post",
         "del",
         "cost",
+        "retry",
+        "backoff",
+        "timeout",
+        "500ms",
+        "2s",
+        "-",
         "goal",
         "always",
         "for",

@@ -34,6 +34,17 @@ fn skills_get_one_aligned_clause_per_line() {
 }
 
 #[test]
+fn retry_backoff_and_timeout_get_a_line_each() {
+    let formatted = fmt(
+        "skill MoveTo(target: Location) { post RobotAt(target) retry 2 backoff 1s timeout   30s } skill B { post X retry - 1 }",
+    );
+    assert_eq!(
+        formatted,
+        "skill MoveTo(target: Location) {\n    post RobotAt(target)\n    retry 2\n    backoff 1s\n    timeout 30s\n}\nskill B {\n    post X\n    retry -1\n}\n"
+    );
+}
+
+#[test]
 fn empty_bodies_stay_on_one_line() {
     assert_eq!(fmt("skill Idle {\n\n}\ntask T {  }"), "skill Idle {}\ntask T {}\n");
 }

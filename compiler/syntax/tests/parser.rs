@@ -118,7 +118,7 @@ fn clauses_may_repeat_and_come_in_any_order() {
         .iter()
         .map(|c| match c {
             Clause::Atoms { kind, .. } => Some(*kind),
-            Clause::Cost { .. } => None,
+            Clause::Cost { .. } | Clause::Decorator { .. } => None,
         })
         .collect();
     assert_eq!(kinds, [Some(ClauseKind::Post), Some(ClauseKind::Pre), Some(ClauseKind::Post), None]);
@@ -267,7 +267,7 @@ fn junk_between_clauses_is_skipped() {
     let (file, diagnostics) = parse(FileId(0), "skill S { pre A  oops  post B }");
     assert_eq!(
         messages(&diagnostics),
-        ["syntax-error: expected `,`, `(`, `pre`, `post`, `del` or `cost`, found `oops`"]
+        ["syntax-error: expected `,`, `(`, `pre`, `post`, `del`, `cost`, `retry`, `backoff` or `timeout`, found `oops`"]
     );
     let Item::Skill(skill) = &file.items[0] else { panic!() };
     assert_eq!(skill.clauses.len(), 2);

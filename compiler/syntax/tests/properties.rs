@@ -33,6 +33,8 @@ fn clause() -> impl Strategy<Value = ClauseShape> {
         (select(vec!["pre", "post", "del"]), prop::collection::vec(atom(), 1..4))
             .prop_map(|(k, atoms)| ClauseShape::Atoms(k, atoms)),
         select(vec!["1", "2", "0.5", "10.25"]).prop_map(|c| ClauseShape::Cost(c.to_owned())),
+        (select(vec!["retry", "backoff", "timeout"]), select(vec!["2", "0", "500ms", "1.5s", "2h", "-1"]))
+            .prop_map(|(k, v)| ClauseShape::Decorator(k, v.to_owned())),
     ]
 }
 
@@ -114,6 +116,13 @@ fn tokens_of(items: &[Shape]) -> Vec<String> {
                             push_list(&mut tokens, atoms, push_atom);
                         }
                         ClauseShape::Cost(c) => tokens.extend(["cost".into(), c.clone()]),
+                        ClauseShape::Decorator(kind, value) => {
+                            tokens.push((*kind).into());
+                            match value.strip_prefix('-') {
+                                Some(rest) => tokens.extend(["-".into(), rest.to_owned()]),
+                                None => tokens.push(value.clone()),
+                            }
+                        }
                     }
                 }
                 tokens.push("}".into());

@@ -500,6 +500,7 @@ mod tests {
                 post,
                 del,
                 cost: 1.0,
+                decorators: Default::default(),
                 span: Span::default(),
                 decl_span: Span::default(),
             };

@@ -11,12 +11,19 @@ use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 
-use policyc_ir::model::{ConditionId, EntityId, GroundAction, GroundAtom, Model, ParamDef, SkillId, TypeId};
+use policyc_ir::model::{
+    format_duration_ms, ConditionId, Decorators, EntityId, GroundAction, GroundAtom, Model, ParamDef, SkillId,
+    TypeId,
+};
 use policyc_syntax::{Code, Diagnostic, Span};
 
 use crate::chatter::{Chatter, ChatterDetector, ChatterLimit};
 use crate::skill::{ConditionFn, ParamSignature, Signature, Skill, Status, World};
 use crate::trace::{merge_failures, FailureCount, Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
+
+/// Slack when comparing world times (sums of fixed steps): a 1 s backoff at a 0.05 s step ends
+/// after exactly 20 ticks, not 21.
+const TIME_EPSILON: f64 = 1e-9;
 
 /// What the trace and the summary say when a skill fails without giving a reason.
 const NO_FAILURE_REASON: &str = "the skill reported failure";
@@ -408,6 +415,41 @@ struct BoundAtom {
     args_end: u32,
 }
 
+/// Where one activation of a skill with `retry`/`timeout` stands (README "Retry, backoff,
+/// timeout"). An activation begins when an executor first ticks the ground action and ends when
+/// it succeeds, when it is halted or preempted, or when an executor stops reaching it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// No attempt yet (or the last activation ended).
+    Idle,
+    /// An attempt runs since this world time.
+    Attempt { since: f64 },
+    /// A failed attempt with retries left: the next starts at this world time.
+    Backoff { until: f64 },
+    /// The last attempt failed: every tick reports Failure until the activation ends.
+    Exhausted,
+}
+
+/// The decorator state of one ground action (only for skills with `retry` or `timeout`).
+#[derive(Clone, Copy, Debug)]
+struct Activation {
+    decorators: Decorators,
+    /// Failed attempts in this activation.
+    failures: u32,
+    phase: Phase,
+    /// Ticked by an executor during the current tick.
+    ticked: bool,
+    /// The node or state that ticked it last (for trace events).
+    node: u32,
+}
+
+impl Activation {
+    fn reset(&mut self) {
+        self.failures = 0;
+        self.phase = Phase::Idle;
+    }
+}
+
 /// The skill currently running and the node or state that started it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct RunningSkill {
@@ -453,6 +495,14 @@ pub(crate) struct Engine<W: ?Sized> {
     detector: ChatterDetector,
     /// Set when the engine itself decides the run must end (chattering).
     stop: Option<(Outcome, String)>,
+    /// Per action: its decorator state, `None` for a plain skill (no `retry`, no `timeout`).
+    activations: Vec<Option<Activation>>,
+    /// Actions with an activation, to visit at the end of a tick.
+    decorated: Vec<u32>,
+    /// Actions whose last attempt ended by their `timeout` (cleared when they start again).
+    timeouts: BTreeMap<u32, String>,
+    /// The last final failure (an exhausted `retry`): the action and the summary's reason.
+    last_give_up: Option<(u32, String)>,
 }
 
 impl<W: World + ?Sized> Engine<W> {
@@ -538,6 +588,21 @@ impl<W: World + ?Sized> Engine<W> {
         }
         let action_count = actions.len();
         let atom_count = atoms.len();
+        let activations: Vec<Option<Activation>> = catalog
+            .action_order
+            .iter()
+            .map(|action| {
+                let decorators = model.skill(action.skill).decorators;
+                (!decorators.is_plain()).then_some(Activation {
+                    decorators,
+                    failures: 0,
+                    phase: Phase::Idle,
+                    ticked: false,
+                    node: 0,
+                })
+            })
+            .collect();
+        let decorated = (0..action_count as u32).filter(|&a| activations[a as usize].is_some()).collect();
         Ok(Engine {
             actions,
             condition_functions,
@@ -556,6 +621,10 @@ impl<W: World + ?Sized> Engine<W> {
             failure_reasons: BTreeMap::new(),
             detector: ChatterDetector::new(config.chatter, model, &catalog.action_order, &catalog.atom_order),
             stop: None,
+            activations,
+            decorated,
+            timeouts: BTreeMap::new(),
+            last_give_up: None,
         })
     }
 
@@ -606,9 +675,12 @@ impl<W: World + ?Sized> Engine<W> {
         self.running
     }
 
-    /// Why the last call of `action` failed, as its skill says.
+    /// Why the last call of `action` failed, as its skill says (or its timeout).
     pub(crate) fn failure_reason(&self, action: u32) -> Option<&str> {
-        self.actions[action as usize].skill.failure_reason()
+        match self.timeouts.get(&action) {
+            Some(reason) => Some(reason),
+            None => self.actions[action as usize].skill.failure_reason(),
+        }
     }
 
     /// Called at the start of every tick: reports conditions that changed (when tracing).
@@ -639,7 +711,184 @@ impl<W: World + ?Sized> Engine<W> {
 
     /// Run ground action `action` for `node` this tick: poll it if `node` is the one running it,
     /// otherwise cancel whatever runs and start it. Returns the skill's status after this tick.
+    ///
+    /// A skill with `retry`/`timeout` is wrapped here, once for every target: a timed-out attempt
+    /// is cancelled and counts as a failure; a failure with retries left reports Running while
+    /// the backoff passes, then starts the next attempt; the last failure is final — Failure on
+    /// every tick of this activation, without starting the skill again.
     pub(crate) fn tick_action(
+        &mut self,
+        world: &mut W,
+        action: u32,
+        node: u32,
+        trace: &mut dyn TraceSink,
+    ) -> Status {
+        let Some(mut activation) = self.activations[action as usize] else {
+            return self.tick_plain(world, action, node, trace);
+        };
+        activation.ticked = true;
+        activation.node = node;
+        let now = world.time();
+        let wanted = RunningSkill { action, node };
+        let status = match activation.phase {
+            Phase::Exhausted => Status::Failure,
+            Phase::Backoff { until } if now + TIME_EPSILON < until => {
+                // Waiting: no skill of ours runs. Whatever else runs is not what the policy wants now.
+                self.cancel_running(world, trace, CancelReason::PreemptedBy(action));
+                self.running_polled = true;
+                Status::Running
+            }
+            phase => {
+                let attempt_running = matches!(phase, Phase::Attempt { .. }) && self.running == Some(wanted);
+                let since = match phase {
+                    Phase::Attempt { since } if attempt_running => since,
+                    _ => now,
+                };
+                let timed_out = attempt_running
+                    && activation.decorators.timeout_ms.is_some_and(|ms| now - since + TIME_EPSILON >= ms as f64 / 1000.0);
+                let status = if timed_out {
+                    self.time_out(world, action, node, activation.decorators, trace);
+                    Status::Failure
+                } else {
+                    activation.phase = Phase::Attempt { since };
+                    // The plain path may cancel (and so reset) another activation, never this one.
+                    self.activations[action as usize] = Some(activation);
+                    self.tick_plain(world, action, node, trace)
+                };
+                match status {
+                    Status::Running => Status::Running,
+                    Status::Success => {
+                        activation.reset();
+                        Status::Success
+                    }
+                    Status::Failure => self.after_failure(world, action, &mut activation, trace),
+                }
+            }
+        };
+        self.activations[action as usize] = Some(activation);
+        status
+    }
+
+    /// An attempt of `action` ran past its `timeout`: cancel it, and count it as a failure.
+    fn time_out(&mut self, world: &mut W, action: u32, node: u32, decorators: Decorators, trace: &mut dyn TraceSink) {
+        let limit = format_duration_ms(decorators.timeout_ms.unwrap_or(0));
+        let reason = format!("timed out after {limit}");
+        if let Some(running) = self.running.take() {
+            let bound = &mut self.actions[running.action as usize];
+            bound.skill.cancel(world);
+            self.counts[running.action as usize].cancels += 1;
+            self.detector_hook(world, |detector, holds| detector.on_end(running.action, false, holds));
+            if trace.enabled() {
+                trace.record(&TraceEvent::SkillCancel {
+                    tick: self.tick,
+                    action: Cow::Borrowed(&self.actions[action as usize].label),
+                    node,
+                    reason: Cow::Borrowed(&reason),
+                });
+            }
+        }
+        self.counts[action as usize].failures += 1;
+        self.failure_unanswered = true;
+        *self.failure_reasons.entry((action, reason.clone())).or_insert(0) += 1;
+        self.timeouts.insert(action, reason);
+        self.trace_conditions(world, trace);
+    }
+
+    /// A failed attempt of a decorated `action`: retry after the backoff, give up, or (without
+    /// `retry`) report the failure as a plain skill does.
+    fn after_failure(
+        &mut self,
+        world: &W,
+        action: u32,
+        activation: &mut Activation,
+        trace: &mut dyn TraceSink,
+    ) -> Status {
+        let Some(retries) = activation.decorators.retry else {
+            activation.reset();
+            return Status::Failure;
+        };
+        activation.failures += 1;
+        let attempts = retries + 1;
+        if activation.failures <= retries {
+            let wait = activation.decorators.backoff_ms as f64 / 1000.0;
+            activation.phase = Phase::Backoff { until: world.time() + wait };
+            if trace.enabled() {
+                trace.record(&TraceEvent::Retry {
+                    tick: self.tick,
+                    action: Cow::Borrowed(&self.actions[action as usize].label),
+                    node: activation.node,
+                    attempt: activation.failures + 1,
+                    attempts,
+                    wait,
+                });
+            }
+            // The failure is answered by the retry (for the recoveries count, as a restart is).
+            return Status::Running;
+        }
+        activation.phase = Phase::Exhausted;
+        let why = self.last_failure_reason(action).to_string();
+        let label = &self.actions[action as usize].label;
+        let reason = format!(
+            "{label} failed {} (retry {retries}); last failure: {why}",
+            if attempts == 1 { "its only attempt".to_string() } else { format!("all {attempts} attempts") }
+        );
+        if trace.enabled() {
+            trace.record(&TraceEvent::GiveUp {
+                tick: self.tick,
+                action: Cow::Borrowed(label),
+                node: activation.node,
+                attempts,
+                reason: Cow::Borrowed(&why),
+            });
+        }
+        self.last_give_up = Some((action, reason));
+        Status::Failure
+    }
+
+    /// Why the last attempt of `action` failed: its timeout, or what its skill said.
+    fn last_failure_reason(&self, action: u32) -> &str {
+        match self.timeouts.get(&action) {
+            Some(reason) => reason,
+            None => self.actions[action as usize].skill.failure_reason().unwrap_or(NO_FAILURE_REASON),
+        }
+    }
+
+    /// Whether `action` gave up (an exhausted `retry`) and its activation goes on: a tick that
+    /// reaches it gets Failure at once. Executors use it to tell a final failure from one the
+    /// policy will retry.
+    pub(crate) fn gave_up(&self, action: u32) -> bool {
+        matches!(self.activations[action as usize], Some(Activation { phase: Phase::Exhausted, .. }))
+    }
+
+    /// The summary's reason for a run that ends on a final failure: the skill, its attempts and
+    /// its last failure reason.
+    pub(crate) fn give_up_reason(&self) -> Option<&str> {
+        self.last_give_up.as_ref().map(|(_, reason)| reason.as_str())
+    }
+
+    /// Decorated actions that gave up, for an executor that keeps their activation going while
+    /// it does not tick them (the FSM, from its SELECTOR's view of the tree).
+    pub(crate) fn given_up(&self) -> impl Iterator<Item = u32> + '_ {
+        self.decorated.iter().copied().filter(|&action| self.gave_up(action))
+    }
+
+    /// End of a tick: an activation that no executor ticked this tick ends (its backoff timer is
+    /// dropped, a given-up skill gets all its attempts again next time) unless `keep` says the
+    /// policy still reaches it.
+    pub(crate) fn end_activations(&mut self, keep: &mut dyn FnMut(u32) -> bool) {
+        for index in 0..self.decorated.len() {
+            let action = self.decorated[index];
+            let Some(mut activation) = self.activations[action as usize] else { continue };
+            let waiting = matches!(activation.phase, Phase::Backoff { .. } | Phase::Exhausted);
+            if !activation.ticked && waiting && !keep(action) {
+                activation.reset();
+            }
+            activation.ticked = false;
+            self.activations[action as usize] = Some(activation);
+        }
+    }
+
+    fn tick_plain(
         &mut self,
         world: &mut W,
         action: u32,
@@ -702,6 +951,7 @@ impl<W: World + ?Sized> Engine<W> {
             self.recoveries += 1;
         }
         self.counts[action].starts += 1;
+        self.timeouts.remove(&wanted.action);
         let tick = self.tick;
         let fired =
             self.detector_hook(world, |detector, holds| detector.on_start(wanted.action, tick, holds));
@@ -762,6 +1012,10 @@ impl<W: World + ?Sized> Engine<W> {
     ) {
         let Some(running) = self.running.take() else { return };
         let action = running.action as usize;
+        // Halting or preempting a decorated skill ends its activation (and its timeout).
+        if let Some(activation) = self.activations[action].as_mut() {
+            activation.reset();
+        }
         self.actions[action].skill.cancel(world);
         self.counts[action].cancels += 1;
         self.preemptions += 1;

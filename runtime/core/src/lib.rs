@@ -27,6 +27,10 @@
 //!   Success until then, and react to what the world does;
 //! - FSM and seq-FSM: [`Outcome::Success`] when the SUCCESS state is reached (the FSM ends and
 //!   reacts to nothing after); the seq-FSM ends with [`Outcome::Failure`] at the first failure;
+//! - BT and HFSM: [`Outcome::Failure`] when the root fails because a skill with `retry` gave
+//!   up (its last attempt failed and no alternative remains); the FSM when its SELECTOR finds
+//!   the same (its FAILURE state). The reason names the skill, its attempts and its last
+//!   failure reason. A skill without `retry` is restarted on a later tick instead, as before;
 //! - any target: [`Outcome::TickLimit`] after [`RunConfig::max_ticks`], and
 //!   [`Outcome::Chattering`] when two actions keep undoing each other's work through their
 //!   declared effects ([`ChatterLimit`], the rule in [`chatter`]); the reason names both.
@@ -210,9 +214,19 @@ impl<W: World> Session<W> {
             });
         }
         self.engine.begin_tick(world, trace);
+        let gave_up = |engine: &Engine<W>| {
+            let reason = engine.give_up_reason().unwrap_or("a skill gave up").to_string();
+            Some((Outcome::Failure, reason))
+        };
         let (status, executor_end) = match &mut self.executor {
-            Executor::Bt(bt) => (bt.tick(&mut self.engine, world, trace), None),
-            Executor::Hfsm(hfsm) => (hfsm.tick(&mut self.engine, world, trace), None),
+            Executor::Bt(bt) => {
+                let status = bt.tick(&mut self.engine, world, trace);
+                (status, if bt.failed_finally(status) { gave_up(&self.engine) } else { None })
+            }
+            Executor::Hfsm(hfsm) => {
+                let status = hfsm.tick(&mut self.engine, world, trace);
+                (status, if hfsm.failed_finally(status) { gave_up(&self.engine) } else { None })
+            }
             Executor::Fsm(fsm) => match fsm.tick(&mut self.engine, world, trace) {
                 FsmTick::Running => (Status::Running, None),
                 FsmTick::Ended(outcome, reason) => {

@@ -7,7 +7,10 @@
 //! One JSON object per line, tagged by `"event"`: `begin` (`target`, `task`), `condition`
 //! (`tick`, `atom`, `value`), `skill_start` / `skill_success` (`tick`, `action`, `node`),
 //! `skill_failure` / `skill_cancel` (the same plus `reason`), `transition` (`tick`, `from`,
-//! `to`, `label`), `tick` (`tick`, `time`, `status`, `active`, `path`) and last `end`
+//! `to`, `label`), `retry` (`tick`, `action`, `node`, `attempt` — the attempt that comes next —,
+//! `attempts` — how many the skill's `retry` allows in all —, `wait` in seconds), `give_up`
+//! (`tick`, `action`, `node`, `attempts`, `reason`: the skill's last failure reason), `tick`
+//! (`tick`, `time`, `status`, `active`, `path`) and last `end`
 //! (`summary`: the [`RunSummary`]). Times are world times rounded to the microsecond
 //! ([`round_time`]: `0.3`, not `0.30000000000000004`). The summary's `outcome` is one of the
 //! [`Outcome`] names, `success`, `failure`, `plan-ended-goal-false`, `tick-limit`,
@@ -66,6 +69,28 @@ pub enum TraceEvent<'a> {
         node: u32,
         reason: Cow<'a, str>,
     },
+    /// A skill with `retry` failed with attempts left: the next attempt starts after `wait`
+    /// seconds of world time (its `backoff`), unless the policy moves elsewhere first.
+    Retry {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+        /// The attempt that comes next (2 after the first failure).
+        attempt: u32,
+        /// 1 + the skill's `retry N`.
+        attempts: u32,
+        #[serde(serialize_with = "serialize_time")]
+        wait: f64,
+    },
+    /// A skill with `retry` failed its last attempt: its failure is final for this activation
+    /// (the Fallback above moves on; at the root the run ends with `failure`).
+    GiveUp {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+        attempts: u32,
+        reason: Cow<'a, str>,
+    },
     /// An FSM transition taken during the tick (SELECTOR decisions, connected-state guards).
     Transition {
         tick: u64,
@@ -112,6 +137,12 @@ impl TraceEvent<'_> {
             }
             TraceEvent::SkillCancel { tick, action, node, reason } => {
                 TraceEvent::SkillCancel { tick, action: own(action), node, reason: own(reason) }
+            }
+            TraceEvent::Retry { tick, action, node, attempt, attempts, wait } => {
+                TraceEvent::Retry { tick, action: own(action), node, attempt, attempts, wait }
+            }
+            TraceEvent::GiveUp { tick, action, node, attempts, reason } => {
+                TraceEvent::GiveUp { tick, action: own(action), node, attempts, reason: own(reason) }
             }
             TraceEvent::Transition { tick, from, to, label } => {
                 TraceEvent::Transition { tick, from: own(from), to: own(to), label: own(label) }

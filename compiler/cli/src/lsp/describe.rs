@@ -132,6 +132,7 @@ mod tests {
                 post: vec![atom(1, vec![PatternArg::Param(0)])],
                 del: vec![atom(2, vec![PatternArg::Param(0), PatternArg::Wildcard])],
                 cost: 1.5,
+                decorators: Default::default(),
                 span,
                 decl_span: span,
             }],

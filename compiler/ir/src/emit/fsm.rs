@@ -61,7 +61,7 @@ fn trigger_text(printer: &mut GuardPrinter, trigger: &Trigger) -> String {
             let text = printer.text(*guard);
             match role {
                 GuardRole::Preempt => format!("preempt when {text}"),
-                GuardRole::Select | GuardRole::Done => format!("when {text}"),
+                GuardRole::Select | GuardRole::Done | GuardRole::GiveUp => format!("when {text}"),
             }
         }
     }
@@ -79,6 +79,19 @@ fn state_description(fsm: &Fsm, model: &Model, kind: &StateKind) -> String {
         }
         StateKind::Selector => "selector".to_string(),
         StateKind::Success => "final".to_string(),
+        StateKind::Failure => "final: a skill gave up".to_string(),
+    }
+}
+
+/// `; retry 2 backoff 1s timeout 60s` for a state whose skill has decorator clauses: the state
+/// keeps the attempt counter and the timers (the runtime's engine executes them).
+fn decorator_note(model: &Model, kind: &StateKind) -> String {
+    let Some(action) = kind.action() else { return String::new() };
+    let Some(skill) = model.skills.get(action.skill.index()) else { return String::new() };
+    if skill.decorators.is_plain() {
+        String::new()
+    } else {
+        format!("; {}", skill.decorators.describe())
     }
 }
 
@@ -98,7 +111,13 @@ pub fn fsm_text(fsm: &Fsm, model: &Model) -> String {
     let mut printer = GuardPrinter::new(&fsm.guards, model, GuardSyntax::Words);
     for id in fsm.state_ids() {
         let state = fsm.state(id);
-        let _ = writeln!(out, "\nstate {} ({})", state.name, state_description(fsm, model, &state.kind));
+        let _ = writeln!(
+            out,
+            "\nstate {} ({}{})",
+            state.name,
+            state_description(fsm, model, &state.kind),
+            decorator_note(model, &state.kind)
+        );
         for transition in table.of(fsm, id) {
             let _ = writeln!(
                 out,
@@ -141,6 +160,7 @@ pub fn fsm_dot(fsm: &Fsm, model: &Model) -> String {
         let state = fsm.state(id);
         let shape = match state.kind {
             StateKind::Success => "doublecircle",
+            StateKind::Failure => "doublecircle, color=red",
             StateKind::Selector => "diamond",
             StateKind::Connected { .. } => "box, style=\"rounded,bold\"",
             StateKind::Alternative { .. } => "box, style=\"rounded,dashed\"",

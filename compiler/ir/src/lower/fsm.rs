@@ -10,7 +10,7 @@ use crate::HashMap;
 use crate::bt::{Bt, NodeId, NodeKind};
 use crate::fsm::{
     Formula, Fsm, FsmFlavor, GuardId, GuardRole, Guards, NominalPlan, Outcome, State, StateId, StateKind,
-    Transition, Trigger,
+    Transition, Trigger, WithGiveUps,
 };
 use crate::model::{GoalKind, GroundAction, GroundAtom, Model, PatternArg};
 
@@ -64,10 +64,10 @@ impl<'a> StateTable<'a> {
         let (base, key) = match kind.action() {
             Some(action) => (self.model.action_name(action), self.keys.action(action)),
             None => {
-                let (word, text) = if kind == StateKind::Selector {
-                    (Word::SelectorName, "SELECTOR")
-                } else {
-                    (Word::SuccessName, "SUCCESS")
+                let (word, text) = match kind {
+                    StateKind::Selector => (Word::SelectorName, "SELECTOR"),
+                    StateKind::Failure => (Word::FailureName, "FAILURE"),
+                    _ => (Word::SuccessName, "SUCCESS"),
                 };
                 (text.to_string(), self.keys.word(word))
             }
@@ -120,13 +120,19 @@ fn maybe_satisfiable(guards: &Guards, guard: GuardId) -> bool {
         return true;
     }
     let atoms: Vec<_> = guards.atoms(guard).into_iter().collect();
-    if atoms.len() > 16 {
+    let give_ups: Vec<_> = guards.give_ups(guard).into_iter().collect();
+    let leaves = atoms.len() + give_ups.len();
+    if leaves > 16 {
         return true;
     }
-    (0..1u32 << atoms.len()).any(|bits| {
-        guards.holds(guard, &mut |atom| {
-            atoms.iter().position(|a| a == atom).is_some_and(|i| bits >> i & 1 == 1)
-        })
+    (0..1u32 << leaves).any(|bits| {
+        let mut valuation = WithGiveUps(
+            |atom: &GroundAtom| atoms.iter().position(|a| a == atom).is_some_and(|i| bits >> i & 1 == 1),
+            |action: &GroundAction| {
+                give_ups.iter().position(|a| a == action).is_some_and(|i| bits >> (atoms.len() + i) & 1 == 1)
+            },
+        );
+        guards.holds(guard, &mut valuation)
     })
 }
 
@@ -182,7 +188,28 @@ pub fn lower_fsm_with_plan(bt: &Bt, model: &Model, plan: NominalPlan) -> Fsm {
 
 /// [`lower_fsm_with_plan`] with name classes computed once for several lowerings.
 pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, keys: NameKeys) -> Fsm {
-    let reach = ReachFormulas::of_bt(bt);
+    let mut reach = ReachFormulas::of_bt(bt, model);
+    // "The BT would tick this action": its reach, and for a skill with `retry` that it has not
+    // given up (a node that gave up fails at once and the tick goes on past it).
+    let mut tick_guard = reach.reach.clone();
+    for (index, node) in bt.nodes.iter().enumerate() {
+        if matches!(node.kind, NodeKind::Action(_)) && reach.gave_up[index] != Guards::FALSE {
+            let not_given_up = reach.guards.not(reach.gave_up[index]);
+            tick_guard[index] = reach.guards.and(reach.reach[index], not_given_up);
+        }
+    }
+    // Where a given-up skill stays given up: wherever the BT still reaches one of its nodes.
+    let mut scopes: std::collections::BTreeMap<GroundAction, GuardId> = std::collections::BTreeMap::new();
+    for (index, node) in bt.nodes.iter().enumerate() {
+        if let NodeKind::Action(action) = &node.kind {
+            if reach.gave_up[index] != Guards::FALSE {
+                let previous = scopes.get(action).copied().unwrap_or(Guards::FALSE);
+                let scope = reach.guards.or(previous, reach.reach[index]);
+                scopes.insert(action.clone(), scope);
+            }
+        }
+    }
+    let give_up_scopes: Vec<(GroundAction, GuardId)> = scopes.into_iter().collect();
     // Steps, a few alternatives, recovery and connected states, SELECTOR and SUCCESS.
     let mut table = StateTable::new(bt, model, keys, plan.steps.len() + plan.steps.len() / 4 + 16);
     if bt.is_empty() {
@@ -196,6 +223,7 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
             guards,
             initial: selector,
             plan,
+            give_up_scopes: Vec::new(),
         };
     }
 
@@ -292,6 +320,8 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
     }
     let selector = table.add(StateKind::Selector, Bt::ROOT);
     let success = table.add(StateKind::Success, Bt::ROOT);
+    let give_up_guard = reach.gave_up[Bt::ROOT.index()];
+    let failure = (give_up_guard != Guards::FALSE).then(|| table.add(StateKind::Failure, Bt::ROOT));
     let states = table.states;
 
     // Where each runnable state's Success leads.
@@ -313,7 +343,8 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
         pending.push(PendingState { id, on_success: selector });
     }
 
-    let ReachFormulas { guards, reach: reach_of_node, success: success_of_node, .. } = reach;
+    let ReachFormulas { guards, success: success_of_node, .. } = reach;
+    let reach_of_node = tick_guard;
     let root_span = bt.node(Bt::ROOT).span;
     let state_priority = |id: StateId| -> Option<usize> {
         match states[id.index()].kind {
@@ -374,6 +405,15 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
         bt_node: Bt::ROOT,
         span: root_span,
     });
+    if let Some(failure) = failure {
+        transitions.push(Transition {
+            source: selector,
+            target: failure,
+            trigger: Trigger::Guard { guard: give_up_guard, role: GuardRole::GiveUp },
+            bt_node: Bt::ROOT,
+            span: root_span,
+        });
+    }
     // Every action the BT can tick is a SELECTOR target: each step, then those of its
     // alternatives the BT can reach on a tick (a later achiever whose pre-conditions hold when
     // the primary's do not; with the same pre-conditions as the primary it is never reached).
@@ -408,6 +448,7 @@ pub(crate) fn lower_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan, key
         guards,
         initial: selector,
         plan,
+        give_up_scopes,
     }
 }
 
@@ -455,5 +496,6 @@ pub(crate) fn lower_seq_fsm_with_keys(bt: &Bt, model: &Model, plan: NominalPlan,
         guards: Guards::new(),
         initial,
         plan,
+        give_up_scopes: Vec::new(),
     }
 }

@@ -16,18 +16,27 @@ pub(crate) enum NameKey {
     Long { head: u32, args: Vec<u32> },
 }
 
-/// The fixed words that name states without an action: `SELECTOR`/`SUCCESS` (state names) and
-/// `Selector`/`Success` (state labels). A skill or condition may be spelled the same.
+/// The fixed words that name states without an action: `SELECTOR`/`SUCCESS`/`FAILURE` (state
+/// names) and `Selector`/`Success`/`Failure` (state labels). A skill or condition may be spelled the same.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Word {
     SelectorName,
     SuccessName,
     SelectorLabel,
     SuccessLabel,
+    FailureName,
+    FailureLabel,
 }
 
 impl Word {
-    const ALL: [Word; 4] = [Word::SelectorName, Word::SuccessName, Word::SelectorLabel, Word::SuccessLabel];
+    const ALL: [Word; 6] = [
+        Word::SelectorName,
+        Word::SuccessName,
+        Word::SelectorLabel,
+        Word::SuccessLabel,
+        Word::FailureName,
+        Word::FailureLabel,
+    ];
 
     fn text(self) -> &'static str {
         match self {
@@ -35,6 +44,8 @@ impl Word {
             Word::SuccessName => "SUCCESS",
             Word::SelectorLabel => "Selector",
             Word::SuccessLabel => "Success",
+            Word::FailureName => "FAILURE",
+            Word::FailureLabel => "Failure",
         }
     }
 }
@@ -47,7 +58,7 @@ impl Word {
 pub(crate) struct NameClasses {
     skill: Vec<u32>,
     entity: Vec<u32>,
-    words: [u32; 4],
+    words: [u32; 6],
 }
 
 impl NameClasses {

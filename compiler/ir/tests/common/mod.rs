@@ -97,6 +97,7 @@ impl Domain {
             post,
             del,
             cost,
+            decorators: Default::default(),
             span: Span::default(),
             decl_span: Span::default(),
         });

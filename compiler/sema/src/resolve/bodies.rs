@@ -12,6 +12,7 @@ use policyc_ir::model::{
 };
 use policyc_syntax::{ast, Code, Diagnostic, Span};
 
+use super::decorators::DecoratorClauses;
 use super::{names::FastMap, suggest, Resolver, SkillPlan, Symbol, TaskPlan};
 
 /// Lists of this length or less are searched by scanning; longer ones get a map.
@@ -95,6 +96,7 @@ impl<'a> Resolver<'a> {
         let mut post = Vec::new();
         let mut del = Vec::new();
         let mut cost: Option<(f64, Span)> = None;
+        let mut decorators = DecoratorClauses::default();
         for clause in &decl.clauses {
             match clause {
                 ast::Clause::Atoms { kind, atoms, .. } => {
@@ -141,8 +143,12 @@ impl<'a> Resolver<'a> {
                         cost = Some((DEFAULT_COST, *span));
                     }
                 },
+                ast::Clause::Decorator { kind, value, span } => {
+                    decorators.add(&decl.name.name, *kind, value, *span, &mut self.diagnostics);
+                }
             }
         }
+        let decorators = decorators.finish(&decl.name.name, &mut self.diagnostics);
         self.check_parameters_bound(plan, &scope);
         if let Some(id) = plan.id {
             let params = plan
@@ -171,6 +177,7 @@ impl<'a> Resolver<'a> {
                 post,
                 del,
                 cost: cost.map_or(DEFAULT_COST, |(value, _)| value),
+                decorators,
                 span: decl.name.span,
                 decl_span: decl.span,
             });

@@ -55,6 +55,8 @@ pub enum Shape {
 pub enum ClauseShape {
     Atoms(&'static str, Vec<AtomShape>),
     Cost(String),
+    /// `retry`/`backoff`/`timeout` and the value as written (`-1`, `500ms`).
+    Decorator(&'static str, String),
 }
 
 #[derive(Debug, PartialEq)]
@@ -110,6 +112,15 @@ pub fn shape(file: &File) -> Vec<Shape> {
                             ClauseShape::Atoms(kind.keyword(), atoms.iter().map(atom_shape).collect())
                         }
                         Clause::Cost { text, .. } => ClauseShape::Cost(text.clone()),
+                        Clause::Decorator { kind, value, .. } => ClauseShape::Decorator(
+                            kind.keyword(),
+                            format!(
+                                "{}{}{}",
+                                if value.negative { "-" } else { "" },
+                                value.number,
+                                value.unit.as_deref().unwrap_or("")
+                            ),
+                        ),
                     })
                     .collect(),
             ),

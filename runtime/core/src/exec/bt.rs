@@ -104,6 +104,9 @@ pub(crate) struct BtExecutor {
     active_leaf: Option<u32>,
     /// Nodes visited by the last tick (benchmarks report ns per visited node).
     pub(crate) visited: u64,
+    /// The last leaf the walk evaluated was a skill that gave up (an exhausted `retry`): when the
+    /// root fails, its failure is final.
+    last_leaf_gave_up: bool,
 }
 
 impl BtExecutor {
@@ -115,6 +118,7 @@ impl BtExecutor {
             active_path: Vec::with_capacity(depth),
             active_leaf: None,
             visited: 0,
+            last_leaf_gave_up: false,
         }
     }
 
@@ -131,9 +135,15 @@ impl BtExecutor {
     ) -> Status {
         let status = self.walk(engine, world, trace);
         engine.halt_unreached(world, trace);
+        engine.end_activations(&mut |_| false);
         let running_action = self.active_leaf.map(|leaf| self.tree.nodes[leaf as usize].payload);
         engine.trace_tree_tick(world, trace, status, running_action, &self.active_path);
         status
+    }
+
+    /// Whether the last tick's Failure is final: it came from a skill that gave up.
+    pub(crate) fn failed_finally(&self, status: Status) -> bool {
+        status == Status::Failure && self.last_leaf_gave_up
     }
 
     fn walk<W: World + ?Sized>(
@@ -148,6 +158,7 @@ impl BtExecutor {
         }
         self.stack.clear();
         self.active_leaf = None;
+        self.last_leaf_gave_up = false;
         let mut visited = 0u64;
         let mut current = 0usize;
         loop {
@@ -156,6 +167,7 @@ impl BtExecutor {
             let node = nodes[current];
             let result = match node.op {
                 Op::Condition => {
+                    self.last_leaf_gave_up = false;
                     if engine.holds(world, node.payload) {
                         Status::Success
                     } else {
@@ -164,6 +176,7 @@ impl BtExecutor {
                 }
                 Op::Action => {
                     let status = engine.tick_action(world, node.payload, self.tree.ir_ids[current], trace);
+                    self.last_leaf_gave_up = status == Status::Failure && engine.gave_up(node.payload);
                     if status == Status::Running {
                         self.active_leaf = Some(current as u32);
                         self.active_path.clear();

@@ -22,7 +22,7 @@ use policyc_ir::model::Model;
 
 use crate::engine::{CancelReason, Catalog, Engine};
 use crate::exec::bt::status_name;
-use crate::exec::guards::CompiledGuards;
+use crate::exec::guards::{CompiledGuards, Leaf};
 use crate::skill::{Status, World};
 use crate::trace::{Outcome, TraceEvent, TraceSink};
 
@@ -32,6 +32,7 @@ enum Kind {
     Skill(u32),
     Selector,
     Success,
+    Failure,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -72,6 +73,8 @@ pub(crate) struct FsmExecutor {
     current: u32,
     /// `ran_at[s] == tick + 1` when state `s` ran its skill during this tick.
     ran_at: Vec<u64>,
+    /// Per engine action: the guard of [`Fsm::give_up_scopes`] (`u32::MAX`: none).
+    give_up_scope: Vec<u32>,
     sequential: bool,
 }
 
@@ -93,6 +96,7 @@ impl FsmExecutor {
                 | StateKind::Connected { action, .. } => Kind::Skill(catalog.action(action)),
                 StateKind::Selector => Kind::Selector,
                 StateKind::Success => Kind::Success,
+                StateKind::Failure => Kind::Failure,
             };
             let start = transitions.len() as u32;
             // Preemptions are checked before everything else, whatever order the IR lists them in.
@@ -120,7 +124,16 @@ impl FsmExecutor {
             states.push(FlatState { kind, transitions: (start, transitions.len() as u32) });
         }
         let state_count = states.len();
+        let mut give_up_scope = Vec::new();
+        for (action, guard) in &fsm.give_up_scopes {
+            let index = catalog.action(action) as usize;
+            if give_up_scope.len() <= index {
+                give_up_scope.resize(index + 1, u32::MAX);
+            }
+            give_up_scope[index] = guard.0;
+        }
         FsmExecutor {
+            give_up_scope,
             states,
             names: fsm.states.iter().map(|s| s.name.clone()).collect(),
             transitions,
@@ -176,7 +189,7 @@ impl FsmExecutor {
             if !preemption && is_preemption {
                 continue;
             }
-            if self.guards.holds(guard, |atom| engine.holds(world, atom)) {
+            if self.guards.holds(guard, |leaf| leaf_holds(engine, world, leaf)) {
                 return Some(index);
             }
         }
@@ -202,6 +215,16 @@ impl FsmExecutor {
         trace: &mut dyn TraceSink,
     ) -> FsmTick {
         let result = self.run_chain(engine, world, trace);
+        // A skill that gave up stays given up while the tree would still reach it (the FSM does
+        // not tick it from other states, but the BT it mimics would fail it on every tick).
+        let (scopes, guards) = (&self.give_up_scope, &mut self.guards);
+        let holds = |engine: &Engine<W>, guards: &mut CompiledGuards, action: u32| {
+            let Some(&guard) = scopes.get(action as usize).filter(|&&g| g != u32::MAX) else { return false };
+            guards.new_decision();
+            guards.holds(guard, |leaf| leaf_holds(engine, world, leaf))
+        };
+        let keep: Vec<u32> = engine.given_up().filter(|&action| holds(engine, guards, action)).collect();
+        engine.end_activations(&mut |action| keep.contains(&action));
         if trace.enabled() {
             let status = match &result {
                 FsmTick::Running => Status::Running,
@@ -243,6 +266,10 @@ impl FsmExecutor {
             match self.states[state as usize].kind {
                 Kind::Success => {
                     return FsmTick::Ended(Outcome::Success, "the FSM reached SUCCESS".to_string())
+                }
+                Kind::Failure => {
+                    let reason = engine.give_up_reason().unwrap_or("a skill gave up").to_string();
+                    return FsmTick::Ended(Outcome::Failure, reason);
                 }
                 Kind::Selector => match self.first_firing(state, false, engine, world) {
                     Some(index) => {
@@ -298,6 +325,14 @@ impl FsmExecutor {
         }
         // The chain bound: only reachable through a cycle of guard transitions that all hold.
         FsmTick::Running
+    }
+}
+
+/// A guard leaf's value now: a condition in the world, or whether a skill gave up.
+fn leaf_holds<W: World + ?Sized>(engine: &Engine<W>, world: &W, leaf: Leaf) -> bool {
+    match leaf {
+        Leaf::Atom(atom) => engine.holds(world, atom),
+        Leaf::GaveUp(action) => engine.gave_up(action),
     }
 }
 

@@ -11,10 +11,19 @@ use crate::engine::Catalog;
 enum Op {
     Const(bool),
     Atom(u32),
+    /// Payload: the engine's action index (its skill gave up).
+    GaveUp(u32),
     /// Children in `children[start..end]`.
     Not(u32, u32),
     And(u32, u32),
     Or(u32, u32),
+}
+
+/// A leaf a guard reads: a condition, or whether a skill gave up (engine indices).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Leaf {
+    Atom(u32),
+    GaveUp(u32),
 }
 
 #[derive(Debug)]
@@ -35,6 +44,7 @@ impl CompiledGuards {
             let op = match guards.formula(GuardId(index as u32)) {
                 Formula::Const(value) => Op::Const(*value),
                 Formula::Atom(atom) => Op::Atom(catalog.atom(atom)),
+                Formula::GaveUp(action) => Op::GaveUp(catalog.action(action)),
                 Formula::Not(inner) => {
                     let start = children.len() as u32;
                     children.push(inner.0);
@@ -84,21 +94,22 @@ impl CompiledGuards {
     }
 
     /// Value of a leaf, or of anything already known in this decision.
-    fn maybe_leaf(&mut self, id: u32, holds: &mut impl FnMut(u32) -> bool) -> Option<bool> {
+    fn maybe_leaf(&mut self, id: u32, holds: &mut impl FnMut(Leaf) -> bool) -> Option<bool> {
         if let Some(value) = self.known(id) {
             return Some(value);
         }
         let value = match self.ops[id as usize] {
             Op::Const(value) => value,
-            Op::Atom(atom) => holds(atom),
+            Op::Atom(atom) => holds(Leaf::Atom(atom)),
+            Op::GaveUp(action) => holds(Leaf::GaveUp(action)),
             _ => return None,
         };
         self.remember(id, value);
         Some(value)
     }
 
-    /// Does guard `id` hold? `holds` answers the engine's atom indices.
-    pub(crate) fn holds(&mut self, id: u32, mut holds: impl FnMut(u32) -> bool) -> bool {
+    /// Does guard `id` hold? `holds` answers the engine's atom (and action) indices.
+    pub(crate) fn holds(&mut self, id: u32, mut holds: impl FnMut(Leaf) -> bool) -> bool {
         if id as usize >= self.ops.len() {
             return false;
         }
@@ -113,7 +124,7 @@ impl CompiledGuards {
                 Op::Not(start, end) => (start, end, 0),
                 Op::And(start, end) => (start, end, 1),
                 Op::Or(start, end) => (start, end, 2),
-                Op::Const(_) | Op::Atom(_) => (0, 0, 3),
+                Op::Const(_) | Op::Atom(_) | Op::GaveUp(_) => (0, 0, 3),
             };
             if let Some(value) = returned.take() {
                 let decided = match kind {

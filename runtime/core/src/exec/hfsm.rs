@@ -44,6 +44,8 @@ pub(crate) struct HfsmExecutor {
     stack: Vec<(u32, u32)>,
     active_path: Vec<u32>,
     active_leaf: Option<u32>,
+    /// As in the BT: the last leaf entered was a skill that gave up.
+    last_leaf_gave_up: bool,
 }
 
 fn outcome_slot(status: Status) -> usize {
@@ -93,6 +95,7 @@ impl HfsmExecutor {
             stack: Vec::with_capacity(count + 1),
             active_path: Vec::with_capacity(count + 1),
             active_leaf: None,
+            last_leaf_gave_up: false,
         }
     }
 
@@ -108,9 +111,15 @@ impl HfsmExecutor {
     ) -> Status {
         let status = self.walk(engine, world, trace);
         engine.halt_unreached(world, trace);
+        engine.end_activations(&mut |_| false);
         let running_action = self.active_leaf.map(|leaf| self.containers[leaf as usize].payload);
         engine.trace_tree_tick(world, trace, status, running_action, &self.active_path);
         status
+    }
+
+    /// Whether the last tick's Failure is final: it came from a skill that gave up.
+    pub(crate) fn failed_finally(&self, status: Status) -> bool {
+        status == Status::Failure && self.last_leaf_gave_up
     }
 
     fn walk<W: World + ?Sized>(
@@ -124,12 +133,14 @@ impl HfsmExecutor {
         }
         self.stack.clear();
         self.active_leaf = None;
+        self.last_leaf_gave_up = false;
         let mut current = 0u32;
         let bound = 2 * self.containers.len() + 2;
         for _ in 0..bound {
             let container = self.containers[current as usize];
             let mut outcome = match container.op {
                 Op::Condition => {
+                    self.last_leaf_gave_up = false;
                     if engine.holds(world, container.payload) {
                         Status::Success
                     } else {
@@ -138,6 +149,7 @@ impl HfsmExecutor {
                 }
                 Op::Action => {
                     let status = engine.tick_action(world, container.payload, current, trace);
+                    self.last_leaf_gave_up = status == Status::Failure && engine.gave_up(container.payload);
                     if status == Status::Running {
                         self.active_leaf = Some(current);
                         self.active_path.clear();

@@ -45,6 +45,7 @@ fn skill(
         post,
         del,
         cost: 1.0,
+        decorators: Default::default(),
         span: Span::default(),
         decl_span: Span::default(),
     }
