@@ -106,6 +106,8 @@ impl Default for VerifyOptions {
 pub struct VerifyReport {
     /// Ground conditions of the BT.
     pub conditions: usize,
+    /// Ground actions whose skill has `retry` (each "gave up" is one more bit of a valuation).
+    pub give_ups: usize,
     /// Valuations checked (up to and including the counterexample, if any).
     pub valuations: u64,
     pub exhaustive: bool,
@@ -252,7 +254,8 @@ pub fn verify_targets(bt: &Bt, model: &Model, fsm: &Fsm, hfsm: &Hfsm, options: V
                 let given_up =
                     retrying.iter().zip(gave_up).filter(|(_, &g)| g).map(|(a, _)| a.clone()).collect();
                 return VerifyReport {
-                    conditions: k,
+                    conditions: atoms.len(),
+                    give_ups: retrying.len(),
                     valuations: n + 1,
                     exhaustive,
                     seed: (!exhaustive).then_some(options.seed),
@@ -268,7 +271,8 @@ pub fn verify_targets(bt: &Bt, model: &Model, fsm: &Fsm, hfsm: &Hfsm, options: V
         }
     }
     VerifyReport {
-        conditions: k,
+        conditions: atoms.len(),
+        give_ups: retrying.len(),
         valuations: total,
         exhaustive,
         seed: (!exhaustive).then_some(options.seed),

@@ -16,7 +16,7 @@ fn verify_passes_on_the_development_steps() {
         let report = verify(&case.bt, &case.model, VerifyOptions::default());
         assert_eq!(report.counterexample, None, "{step:?}");
         assert!(report.exhaustive);
-        assert_eq!(report.valuations, 1 << report.conditions);
+        assert_eq!(report.valuations, 1 << (report.conditions + report.give_ups));
     }
     let baseline = fetch_case(Step::Baseline);
     let report = verify(&baseline.bt, &baseline.model, VerifyOptions::default());

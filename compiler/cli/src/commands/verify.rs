@@ -42,15 +42,16 @@ pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode,
         options.samples = samples;
     }
     let report = verify(bt, &analysis.model, options);
+    // With `retry`, each ground action that can give up is one more bit of a valuation.
+    let leaves = match report.give_ups {
+        0 => format!("{} conditions", report.conditions),
+        1 => format!("{} conditions and 1 skill that can give up", report.conditions),
+        n => format!("{} conditions and {n} skills that can give up", report.conditions),
+    };
     let how = if report.exhaustive {
-        format!("all {} valuations of {} conditions", report.valuations, report.conditions)
+        format!("all {} valuations of {leaves}", report.valuations)
     } else {
-        format!(
-            "{} sampled valuations of {} conditions (seed {})",
-            report.valuations,
-            report.conditions,
-            report.seed.unwrap_or(options.seed)
-        )
+        format!("{} sampled valuations of {leaves} (seed {})", report.valuations, report.seed.unwrap_or(options.seed))
     };
     match &report.counterexample {
         None => {
