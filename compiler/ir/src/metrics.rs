@@ -6,6 +6,14 @@
 //! * cyclomatic complexity: BT 1 (a tree), FSM E − N + 2 (one sink);
 //! * graphical elements: N + E; active elements: BT N (only nodes are edited), FSM N + E;
 //! * effort: the unlabeled GED from the sequential FSM to the fault-tolerant FSM.
+//!
+//! Decorators (`retry`/`timeout` on a skill, README "Retry, backoff, timeout") count where a
+//! designer would draw them: in the BT each `Retry` and each `Timeout` node is one node and one
+//! edge (backoff is part of Retry); in the HFSM each is a decorator container, one vertex with
+//! three edges for its child's outcomes (Retry one more, back into its child). In the FSMs the
+//! attempt counter and the timers are data of the step's state, not states or transitions:
+//! only the FAILURE state and SELECTOR's edge to it (present when a skill has `retry`) count.
+//! A policy without decorators measures exactly as before.
 
 use serde::Serialize;
 
@@ -131,6 +139,39 @@ pub struct CompiledTargets {
     pub hfsm: Hfsm,
     /// The model's name classes, computed once for every lowering and the effort's GED.
     classes: NameClasses,
+    /// Decorator nodes of the BT's actions: (Retry nodes, Timeout nodes).
+    decorators: (u64, u64),
+}
+
+/// How many Retry and Timeout decorator nodes the BT's action nodes have.
+pub fn decorator_nodes(bt: &Bt, model: &Model) -> (u64, u64) {
+    let mut counts = (0, 0);
+    for node in &bt.nodes {
+        if let crate::bt::NodeKind::Action(action) = &node.kind {
+            let Some(skill) = model.skills.get(action.skill.index()) else { continue };
+            counts.0 += u64::from(skill.decorators.retry.is_some());
+            counts.1 += u64::from(skill.decorators.timeout_ms.is_some());
+        }
+    }
+    counts
+}
+
+/// [`bt_metrics`] with the decorator nodes of `model`'s skills counted.
+pub fn bt_metrics_with(bt: &Bt, model: &Model) -> Metrics {
+    with_bt_decorators(bt_metrics(bt), decorator_nodes(bt, model))
+}
+
+fn with_bt_decorators(metrics: Metrics, (retry, timeout): (u64, u64)) -> Metrics {
+    Metrics::of_tree(metrics.nodes + retry + timeout, metrics.edges + retry + timeout)
+}
+
+/// [`hfsm_metrics`] with the decorator containers of `model`'s skills counted.
+pub fn hfsm_metrics_with(hfsm: &Hfsm, bt: &Bt, model: &Model) -> Metrics {
+    with_hfsm_decorators(hfsm_metrics(hfsm), decorator_nodes(bt, model))
+}
+
+fn with_hfsm_decorators(metrics: Metrics, (retry, timeout): (u64, u64)) -> Metrics {
+    Metrics::of_state_graph(metrics.nodes + retry + timeout, metrics.edges + 4 * retry + 3 * timeout)
 }
 
 impl CompiledTargets {
@@ -144,6 +185,7 @@ impl CompiledTargets {
             seq_fsm: lower_seq_fsm_with_keys(bt, model, plan, keys()),
             hfsm: lower_hfsm(bt, model),
             classes,
+            decorators: decorator_nodes(bt, model),
         }
     }
 }
@@ -185,10 +227,10 @@ pub fn task_metrics_of(bt: &Bt, targets: &CompiledTargets) -> TaskMetrics {
     let keys = NameKeys::with_classes(&targets.classes);
     let effort = fsm_ged_with_keys(&targets.seq_fsm, &targets.fsm, keys, GedOptions::unlabeled());
     TaskMetrics {
-        bt: bt_metrics(bt),
+        bt: with_bt_decorators(bt_metrics(bt), targets.decorators),
         fsm: fsm_metrics(&targets.fsm),
         seq_fsm: fsm_metrics(&targets.seq_fsm),
-        hfsm: hfsm_metrics(&targets.hfsm),
+        hfsm: with_hfsm_decorators(hfsm_metrics(&targets.hfsm), targets.decorators),
         effort: effort.bounds.ged,
         effort_exact: effort.bounds.exact,
     }

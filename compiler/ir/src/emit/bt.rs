@@ -6,11 +6,15 @@
 //! # `text`
 //! One node per line, four spaces of indentation per depth, nothing else:
 //! `[-] Sequence`, `[o] Fallback`, `? RobotAt(cube)` (condition), `! MoveTo(cube)` (action).
+//! A skill with `retry`/`timeout` gets its decorators as parent lines of its action, outermost
+//! first: `[r] Retry(2, backoff 1s)` then `[t] Timeout(60s)`, the action one level deeper each.
 //!
 //! # `dot`
 //! A Graphviz `digraph` named after the task; node `nI` is BT node I. Shapes by kind:
 //! Sequence `box` ("→ Sequence"), Fallback `octagon` ("? Fallback"), Condition `ellipse`,
-//! Action `box` with rounded corners, filled. Labels are escaped for dot strings.
+//! Action `box` with rounded corners, filled. Labels are escaped for dot strings. Decorators
+//! are `hexagon` nodes `nI_retry` ("↻ Retry(2, backoff 1s)") and `nI_timeout` ("⏱ Timeout(60s)")
+//! on the edge from the action's parent to action node `nI`.
 //!
 //! # `json`
 //! One object (schema `policyc-bt/1`), keys always in this order:
@@ -32,11 +36,16 @@
 //!                                          //   condition / skill name and entity arguments
 //!       "parent": null | 3,                // id of the parent node
 //!       "children": [1, 2],                // ids of the children, in tick order
+//!       "decorators": {"retry": 2, "backoff_ms": 1000, "timeout_ms": 60000},
+//!                                          // Action only, and only for a skill with `retry` or
+//!                                          //   `timeout`; a key is left out when its clause is
 //!       "span": { "file": 0, "start": 110, "end": 134 } }   // byte span of the declaration
 //!   ]                                      //   that produced the node (see `bt::BtNode::span`)
 //! }
 //! ```
-//! `file` is the [`policyc_syntax::FileId`] index of the compilation's source map.
+//! `file` is the [`policyc_syntax::FileId`] index of the compilation's source map. The
+//! `decorators` key keeps the schema `policyc-bt/1`: readers of policies without decorators see
+//! no change.
 //!
 //! # `btcpp`
 //! BehaviorTree.CPP v4 XML: `<root BTCPP_format="4" main_tree_to_execute="Task">`, one
@@ -45,13 +54,22 @@
 //! are its parameters by name (`<RobotAt target="cube"/>`), and a `<TreeNodesModel>` that
 //! declares every Action and Condition ID used, with one `<input_port>` per parameter, so
 //! BT.CPP can load the file once the IDs are registered and Groot2 can open it.
+//!
+//! A skill with decorators is wrapped in BT.CPP's own nodes (nothing more to register):
+//! `timeout D` is `<Timeout msec="…">` around the action; `retry N` is
+//! `<RetryUntilSuccessful num_attempts="N+1">` around that. BT.CPP's retry has no backoff, so
+//! `backoff D` becomes a `<Delay delay_msec="…">` that a failed attempt waits through before
+//! the retry sees the failure: `<Fallback>` of the attempt and `<ForceFailure><Delay><AlwaysSuccess/>`.
+//! Two differences remain (README "Retry, backoff, timeout"): BT.CPP also waits after the last
+//! attempt, and its retry starts over on the next tick after giving up, where policyc keeps the
+//! skill failed while the tree still reaches it.
 
 use super::{dot_escape, xml_escape};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::model::{EntityId, Model};
+use crate::model::{format_duration_ms, Decorators, EntityId, Model};
 use policyc_syntax::Span;
 
 /// Pre-order walk with depths, by explicit stack.
@@ -70,10 +88,43 @@ fn walk(bt: &Bt) -> Vec<(NodeId, usize)> {
     out
 }
 
+/// The decorators of an action node's skill, when it has any.
+fn decorators_of<'m>(model: &'m Model, kind: &NodeKind) -> Option<&'m Decorators> {
+    let NodeKind::Action(action) = kind else { return None };
+    let decorators = &model.skills.get(action.skill.index())?.decorators;
+    (!decorators.is_plain()).then_some(decorators)
+}
+
+/// `Retry(2, backoff 1s)` and `Timeout(60s)`: the decorator nodes of a skill, outermost first.
+fn decorator_labels(decorators: &Decorators) -> Vec<(&'static str, String)> {
+    let mut out = Vec::new();
+    if let Some(retry) = decorators.retry {
+        let backoff = match decorators.backoff_ms {
+            0 => String::new(),
+            ms => format!(", backoff {}", format_duration_ms(ms)),
+        };
+        out.push(("retry", format!("Retry({retry}{backoff})")));
+    }
+    if let Some(timeout) = decorators.timeout_ms {
+        out.push(("timeout", format!("Timeout({})", format_duration_ms(timeout))));
+    }
+    out
+}
+
 /// The py_trees-like outline: one node per line.
 pub fn text(model: &Model, bt: &Bt) -> String {
     let mut out = String::with_capacity(bt.len() * 24);
     for (id, depth) in walk(bt) {
+        let mut depth = depth;
+        if let Some(decorators) = decorators_of(model, &bt.node(id).kind) {
+            for (kind, label) in decorator_labels(decorators) {
+                out.push_str(&"    ".repeat(depth));
+                out.push_str(if kind == "retry" { "[r] " } else { "[t] " });
+                out.push_str(&label);
+                out.push('\n');
+                depth += 1;
+            }
+        }
         for _ in 0..depth {
             out.push_str("    ");
         }
@@ -111,10 +162,39 @@ pub fn dot(model: &Model, bt: &Bt) -> String {
             }
         };
         let _ = writeln!(out, "    n{} [label=\"{}\", {attributes}];", id.0, dot_escape(&label));
+        if let Some(decorators) = decorators_of(model, &node.kind) {
+            for (kind, label) in decorator_labels(decorators) {
+                let symbol = if kind == "retry" { "↻" } else { "⏱" };
+                let _ = writeln!(
+                    out,
+                    "    n{}_{kind} [label=\"{symbol} {}\", shape=hexagon];",
+                    id.0,
+                    dot_escape(&label)
+                );
+            }
+        }
     }
+    // The edge into a decorated action runs through its decorators.
+    let entry = |id: NodeId| -> String {
+        match decorators_of(model, &bt.node(id).kind).map(decorator_labels) {
+            Some(labels) if !labels.is_empty() => format!("n{}_{}", id.0, labels[0].0),
+            _ => format!("n{}", id.0),
+        }
+    };
     for &(id, _) in &order {
-        for child in &bt.node(id).children {
-            let _ = writeln!(out, "    n{} -> n{};", id.0, child.0);
+        for &child in &bt.node(id).children {
+            let _ = writeln!(out, "    n{} -> {};", id.0, entry(child));
+        }
+        if let Some(decorators) = decorators_of(model, &bt.node(id).kind) {
+            let labels = decorator_labels(decorators);
+            let chain: Vec<String> = labels
+                .iter()
+                .map(|(kind, _)| format!("n{}_{kind}", id.0))
+                .chain(std::iter::once(format!("n{}", id.0)))
+                .collect();
+            for pair in chain.windows(2) {
+                let _ = writeln!(out, "    {} -> {};", pair[0], pair[1]);
+            }
         }
     }
     out.push_str("}\n");
@@ -323,6 +403,21 @@ pub fn json(model: &Model, bt: &Bt) -> String {
             push_u32(&mut out, child.0);
         }
         out.push_str("], ");
+        if let Some(decorators) = decorators_of(model, &node.kind) {
+            out.push_str("\"decorators\": {");
+            let mut fields = Vec::new();
+            if let Some(retry) = decorators.retry {
+                fields.push(format!("\"retry\": {retry}"));
+                if decorators.backoff_ms > 0 {
+                    fields.push(format!("\"backoff_ms\": {}", decorators.backoff_ms));
+                }
+            }
+            if let Some(timeout) = decorators.timeout_ms {
+                fields.push(format!("\"timeout_ms\": {timeout}"));
+            }
+            out.push_str(&fields.join(", "));
+            out.push_str("}, ");
+        }
         spans.push(&mut out, node.span);
         out.push('}');
     }
@@ -349,6 +444,42 @@ fn btcpp_leaf(model: &Model, kind: &NodeKind) -> Option<String> {
     }
     out.push_str("/>");
     Some(out)
+}
+
+/// A decorated action in BT.CPP's nodes (see the module documentation), at `depth`.
+fn btcpp_decorated(out: &mut String, depth: usize, leaf: &str, decorators: &Decorators) {
+    // (open tag, close tag) from the outside in; the leaf goes innermost.
+    let mut layers: Vec<(String, &'static str)> = Vec::new();
+    if let Some(retry) = decorators.retry {
+        layers.push((format!("<RetryUntilSuccessful num_attempts=\"{}\">", retry + 1), "</RetryUntilSuccessful>"));
+    }
+    let backoff = decorators.retry.is_some() && decorators.backoff_ms > 0;
+    if backoff {
+        layers.push(("<Fallback>".to_string(), "</Fallback>"));
+    }
+    if let Some(timeout) = decorators.timeout_ms {
+        layers.push((format!("<Timeout msec=\"{timeout}\">"), "</Timeout>"));
+    }
+    let line = |out: &mut String, level: usize, text: &str| {
+        let _ = writeln!(out, "{}{text}", "    ".repeat(level));
+    };
+    for (level, (open, _)) in layers.iter().enumerate() {
+        line(out, depth + level, open);
+    }
+    line(out, depth + layers.len(), leaf);
+    for (level, (open, close)) in layers.iter().enumerate().rev() {
+        if open.starts_with("<Timeout") || !backoff || open.starts_with("<RetryUntilSuccessful") {
+            line(out, depth + level, close);
+            continue;
+        }
+        // Closing the Fallback: first its second child, the wait before the retry sees the failure.
+        line(out, depth + level + 1, "<ForceFailure>");
+        line(out, depth + level + 2, &format!("<Delay delay_msec=\"{}\">", decorators.backoff_ms));
+        line(out, depth + level + 3, "<AlwaysSuccess/>");
+        line(out, depth + level + 2, "</Delay>");
+        line(out, depth + level + 1, "</ForceFailure>");
+        line(out, depth + level, close);
+    }
 }
 
 /// BehaviorTree.CPP v4 XML with one `<BehaviorTree>` per tree and a `<TreeNodesModel>`.
@@ -389,7 +520,12 @@ pub fn btcpp(model: &Model, bts: &[&Bt], main_tree: &str) -> String {
                 }
                 kind => {
                     if let Some(leaf) = btcpp_leaf(model, kind) {
-                        let _ = writeln!(out, "{indent}{leaf}");
+                        match decorators_of(model, kind) {
+                            Some(decorators) => btcpp_decorated(&mut out, depth, &leaf, decorators),
+                            None => {
+                                let _ = writeln!(out, "{indent}{leaf}");
+                            }
+                        }
                     }
                     let (is_condition, name, params) = match kind {
                         NodeKind::Condition(atom) => {

@@ -35,7 +35,7 @@ use crate::fsm::{
     Fsm, FsmFlavor, GuardPrinter, GuardRole, GuardSyntax, Outcome, PlanEnd, StateKind, Trigger,
 };
 use crate::hfsm::{ContainerKind, FlatEdgeKind, FlatVertex, Hfsm, WireTarget};
-use crate::model::Model;
+use crate::model::{Decorators, Model};
 
 fn flavor_name(fsm: &Fsm) -> &'static str {
     match fsm.flavor {
@@ -328,29 +328,71 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
     );
     let table = fsm.outgoing_table();
     let mut printer = GuardPrinter::new(&fsm.guards, model, GuardSyntax::Ecmascript);
+    let decorated = |kind: &StateKind| {
+        kind.action().and_then(|action| model.skills.get(action.skill.index())).map(|skill| skill.decorators)
+    };
+    // Skills with `retry`/`timeout`: the datamodel keeps each one's failed attempts (this
+    // activation) and whether it gave up; timers are delayed `<send>`s.
+    let any_decorated = fsm.states.iter().any(|state| decorated(&state.kind).is_some_and(|d| !d.is_plain()));
+    if any_decorated {
+        out.push_str("  <datamodel>\n");
+        out.push_str("    <data id=\"attempts\" expr=\"{}\"/>  <!-- failed attempts per action, this activation -->\n");
+        out.push_str("    <data id=\"gaveUp\" expr=\"{}\"/>  <!-- actions whose retry is exhausted -->\n");
+        out.push_str("  </datamodel>\n");
+    }
     let mut body = String::new();
     let out_of_states = &mut body;
     for id in fsm.state_ids() {
         let out = &mut *out_of_states;
         let state = fsm.state(id);
         let xml_id = &state_ids[id.index()];
-        if state.kind == StateKind::Success {
+        if state.kind == StateKind::Success || state.kind == StateKind::Failure {
             let _ = writeln!(out, "  <final id=\"{xml_id}\"/>");
             continue;
         }
         let _ = writeln!(
             out,
-            "  <!-- {} ({}) -->",
+            "  <!-- {} ({}{}) -->",
             comment_text(&state.name),
-            comment_text(&state_description(fsm, model, &state.kind))
+            comment_text(&state_description(fsm, model, &state.kind)),
+            comment_text(&decorator_note(model, &state.kind))
         );
-        let _ = writeln!(out, "  <state id=\"{xml_id}\">");
-        if let Some(action) = state.kind.action() {
-            let _ = writeln!(
-                out,
-                "    <invoke type=\"policyc:skill\" src=\"{}\"/>",
-                xml_escape(&model.action_name(action))
-            );
+        let decorators = decorated(&state.kind).filter(|d| !d.is_plain());
+        // The failure transition of a decorated state leaves from its `.failed` child, after the
+        // retries; its other transitions from the state itself.
+        let failure_target = table
+            .of(fsm, id)
+            .find(|t| t.trigger == Trigger::Outcome(Outcome::Failure))
+            .map(|t| state_ids[t.target.index()].clone());
+        let initial = if decorators.is_some() { format!(" initial=\"{xml_id}.attempt\"") } else { String::new() };
+        let _ = writeln!(out, "  <state id=\"{xml_id}\"{initial}>");
+        if state.kind == StateKind::Selector {
+            // A skill that gave up gets its attempts again once the tree no longer reaches it.
+            for (action, scope) in &fsm.give_up_scopes {
+                let mut cond = printer.text(*scope);
+                if cond == GuardPrinter::reference(*scope) {
+                    cond.push_str("()");
+                }
+                let name = xml_escape(&model.action_name(action));
+                let _ = writeln!(
+                    out,
+                    "    <onentry><if cond=\"!({})\"><assign location=\"gaveUp['{name}']\" expr=\"false\"/></if></onentry>",
+                    xml_escape(&cond)
+                );
+            }
+        }
+        match (state.kind.action(), decorators) {
+            (Some(action), Some(decorators)) => {
+                scxml_decorated(out, xml_id, &model.action_name(action), &decorators, failure_target.as_deref())
+            }
+            (Some(action), None) => {
+                let _ = writeln!(
+                    out,
+                    "    <invoke type=\"policyc:skill\" src=\"{}\"/>",
+                    xml_escape(&model.action_name(action))
+                );
+            }
+            (None, _) => {}
         }
         // Guards first (document order is priority order), then the skill's events.
         let outgoing: Vec<_> = table.of(fsm, id).collect();
@@ -371,6 +413,10 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
         }
         for transition in outgoing.iter().filter(|t| matches!(t.trigger, Trigger::Outcome(_))) {
             if let Trigger::Outcome(outcome) = transition.trigger {
+                if decorators.is_some() && outcome != Outcome::Success {
+                    // Running and Failure are handled inside (see `scxml_decorated`).
+                    continue;
+                }
                 if transition.target == id {
                     // Running: stay, keep the skill running (a targeted self-loop would re-enter).
                     let _ = writeln!(out, "    <transition event=\"{}\"/>", outcome.name());
@@ -404,6 +450,64 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
     out.push_str(&body);
     out.push_str("</scxml>\n");
     out
+}
+
+/// The inside of a state whose skill has `retry`/`timeout`: an `.attempt` child that invokes the
+/// skill with the timeout as a delayed event, a transient `.failed` child that counts the
+/// failure and either waits in `.backoff` or gives up (to `failure_target`, the state's Failure
+/// transition in the FSM), and `.backoff`, whose delayed event starts the next attempt.
+fn scxml_decorated(out: &mut String, id: &str, action: &str, decorators: &Decorators, failure_target: Option<&str>) {
+    let name = xml_escape(action);
+    let _ = writeln!(out, "    <onentry><assign location=\"attempts['{name}']\" expr=\"0\"/></onentry>");
+    let _ = writeln!(out, "    <state id=\"{id}.attempt\">");
+    if let Some(timeout) = decorators.timeout_ms {
+        let _ = writeln!(
+            out,
+            "      <onentry><send event=\"timeout.{id}\" id=\"timer.{id}\" delay=\"{timeout}ms\"/></onentry>"
+        );
+        let _ = writeln!(out, "      <onexit><cancel sendid=\"timer.{id}\"/></onexit>");
+    }
+    let _ = writeln!(out, "      <invoke type=\"policyc:skill\" src=\"{name}\"/>");
+    let _ = writeln!(out, "      <transition event=\"running\"/>");
+    let _ = writeln!(out, "      <transition event=\"failure\" target=\"{id}.failed\"/>");
+    if decorators.timeout_ms.is_some() {
+        // Leaving the state cancels the invoked skill.
+        let _ = writeln!(out, "      <transition event=\"timeout.{id}\" target=\"{id}.failed\"/>");
+    }
+    out.push_str("    </state>\n");
+    let _ = writeln!(out, "    <state id=\"{id}.failed\">");
+    let _ = writeln!(
+        out,
+        "      <onentry><assign location=\"attempts['{name}']\" expr=\"attempts['{name}'] + 1\"/></onentry>"
+    );
+    let exit = failure_target.map(|target| format!(" target=\"{target}\"")).unwrap_or_default();
+    match decorators.retry {
+        Some(retry) => {
+            let _ = writeln!(
+                out,
+                "      <transition cond=\"attempts['{name}'] &lt;= {retry}\" target=\"{id}.backoff\"/>"
+            );
+            let _ = writeln!(
+                out,
+                "      <transition{exit}><assign location=\"gaveUp['{name}']\" expr=\"true\"/></transition>"
+            );
+        }
+        None => {
+            let _ = writeln!(out, "      <transition{exit}/>");
+        }
+    }
+    out.push_str("    </state>\n");
+    if decorators.retry.is_some() {
+        let _ = writeln!(out, "    <state id=\"{id}.backoff\">");
+        let _ = writeln!(
+            out,
+            "      <onentry><send event=\"retry.{id}\" id=\"backoff.{id}\" delay=\"{}ms\"/></onentry>",
+            decorators.backoff_ms
+        );
+        let _ = writeln!(out, "      <onexit><cancel sendid=\"backoff.{id}\"/></onexit>");
+        let _ = writeln!(out, "      <transition event=\"retry.{id}\" target=\"{id}.attempt\"/>");
+        out.push_str("    </state>\n");
+    }
 }
 
 /// `g3 && !g2 && InHand('cube')` → `g3() && !g2() && InHand('cube')`: references to shared
@@ -460,7 +564,17 @@ pub fn hfsm_text(hfsm: &Hfsm, model: &Model) -> String {
         let Some(container) = hfsm.containers.get(id.index()) else { continue };
         let indent = "  ".repeat(depth);
         let name = &names[id.index()];
-        let _ = writeln!(out, "{indent}{name} [{}]", hfsm.container_label(model, id));
+        let decorators = match &container.kind {
+            // A decorator container wraps the action: it counts attempts and runs the timers.
+            ContainerKind::Action(action) => model
+                .skills
+                .get(action.skill.index())
+                .filter(|skill| !skill.decorators.is_plain())
+                .map(|skill| format!(" in decorator container ({})", skill.decorators.describe()))
+                .unwrap_or_default(),
+            _ => String::new(),
+        };
+        let _ = writeln!(out, "{indent}{name} [{}]{decorators}", hfsm.container_label(model, id));
         for wire in &container.wiring {
             let child =
                 container.children.get(wire.child as usize).map_or("?", |c| names[c.index()].as_str());
@@ -553,7 +667,13 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
             });
             match &c.kind {
                 ContainerKind::Condition(atom) => entry["atom"] = json!(model.atom_name(atom)),
-                ContainerKind::Action(action) => entry["action"] = json!(model.action_name(action)),
+                ContainerKind::Action(action) => {
+                    entry["action"] = json!(model.action_name(action));
+                    if let Some(skill) = model.skills.get(action.skill.index()).filter(|s| !s.decorators.is_plain()) {
+                        // The decorator container around the action (README "Retry, backoff, timeout").
+                        entry["decorators"] = json!(skill.decorators);
+                    }
+                }
                 _ => {}
             }
             entry
