@@ -481,3 +481,56 @@ fn hover_on_types_tasks_for_variables_and_modules() {
     assert!(value.contains("the embedded standard library `<stdlib>/moma.pol`"), "{value}");
     assert!(client.shutdown().success());
 }
+
+#[test]
+fn retry_backoff_and_timeout_in_the_editor() {
+    let (mut client, _) = Client::start(BIN);
+    let text = "use moma\nentity cube: Object\nentity delivery: Location\n\
+                skill Drive(target: Location) {\n    post RobotAt(target)\n    retry 2\n    backoff 1.5s\n    timeout 30s\n}\n\
+                skill Crawl(target: Location) {\n    post RobotAt(target)\n    cost 3\n    \n}\n\
+                task Fetch { goal ObjectAt(cube, delivery) }\n";
+    client.open(URI, 1, text);
+    assert_eq!(client.diagnostics(URI, 1), Vec::<Value>::new());
+    let hover_text = |client: &mut Client, needle: &str| -> String {
+        let hover = client.request("textDocument/hover", at(URI, position_of(text, needle, 0, 1)));
+        hover["contents"]["value"].as_str().unwrap_or("").to_string()
+    };
+    // The skill's hover lists the clauses; each keyword explains itself.
+    let value = hover_text(&mut client, "Drive");
+    assert!(value.contains("    cost 1\n    retry 2\n    backoff 1.5s\n    timeout 30s\n}"), "{value}");
+    assert!(hover_text(&mut client, "retry").contains("N more attempts"));
+    assert!(hover_text(&mut client, "backoff").contains("before each retry"));
+    assert!(hover_text(&mut client, "timeout").contains("is cancelled"));
+    // In a skill body the three keywords are offered with the others.
+    let labels = |result: Value| -> Vec<String> {
+        let items = if result.is_array() { result } else { result["items"].clone() };
+        items.as_array().unwrap().iter().map(|i| i["label"].as_str().unwrap().to_string()).collect()
+    };
+    let items = labels(client.request("textDocument/completion", at(URI, position_of(text, "cost 3\n    ", 0, 11))));
+    assert_eq!(items, ["pre", "post", "del", "cost", "retry", "backoff", "timeout"]);
+    // Semantic tokens: the keywords are keywords, the durations numbers.
+    let result =
+        client.request("textDocument/semanticTokens/full", json!({ "textDocument": { "uri": URI } }));
+    let data: Vec<u64> = result["data"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    let tokens: Vec<&[u64]> = data.chunks(5).collect();
+    let backoff_line = text[..text.find("backoff").unwrap()].matches('\n').count() as u64;
+    let mut line = 0;
+    let mut on_backoff_line = Vec::new();
+    for token in &tokens {
+        line += token[0];
+        if line == backoff_line {
+            on_backoff_line.push((token[2], token[3]));
+        }
+    }
+    // `backoff` (7 characters, keyword 0) and `1.5s` (4 characters, number).
+    assert_eq!(on_backoff_line[0], (7, 0));
+    assert_eq!(on_backoff_line[1].0, 4);
+    assert_ne!(on_backoff_line[1].1, 0, "a duration is not a keyword");
+    // A bad value is a diagnostic with its code in the editor too.
+    let broken = text.replace("timeout 30s", "timeout 30");
+    client.change(URI, 2, &broken);
+    let diagnostics = client.diagnostics(URI, 2);
+    assert_eq!(diagnostics.len(), 1, "{diagnostics:?}");
+    assert_eq!(diagnostics[0]["code"], "invalid-duration");
+    assert!(client.shutdown().success());
+}

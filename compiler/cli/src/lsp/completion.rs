@@ -87,6 +87,9 @@ fn is_word(token: Token) -> bool {
             | Token::Post
             | Token::Del
             | Token::Cost
+            | Token::Retry
+            | Token::Backoff
+            | Token::Timeout
             | Token::Task
             | Token::Goal
             | Token::Always
@@ -158,7 +161,11 @@ fn classify_tokens(text: &str, before: &[SpannedToken], after: &[SpannedToken]) 
             | Token::Skill
             | Token::Task
             | Token::For
-            | Token::Cost,
+            | Token::Cost
+            | Token::Retry
+            | Token::Backoff
+            | Token::Timeout
+            | Token::Minus,
         ) => return Context::Nothing,
         _ => {}
     }
@@ -316,7 +323,9 @@ fn items_for(model: &Model, context: Context) -> Vec<CompletionItem> {
         Context::SkillBody { expecting_atom: true } | Context::TaskBody { expecting_atom: true, .. } => {
             condition_items(model)
         }
-        Context::SkillBody { expecting_atom: false } => keyword_items(&["pre", "post", "del", "cost"]),
+        Context::SkillBody { expecting_atom: false } => {
+            keyword_items(&["pre", "post", "del", "cost", "retry", "backoff", "timeout"])
+        }
         Context::TaskBody { expecting_atom: false, after_atom } => {
             let mut items = keyword_items(&["goal", "always"]);
             if after_atom {

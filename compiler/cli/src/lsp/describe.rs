@@ -2,7 +2,7 @@
 //! `skill Place(o: Object, at: Location)`, `InHand(o)`, `entity cube: Object`.
 
 use policyc_ir::model::{
-    AtomPattern, ConditionId, EntityId, Model, ParamDef, PatternArg, SkillDef, SkillId, TypeId,
+    format_duration_ms, AtomPattern, ConditionId, EntityId, Model, ParamDef, PatternArg, SkillDef, SkillId, TypeId,
 };
 
 fn type_name(model: &Model, ty: TypeId) -> &str {
@@ -86,7 +86,17 @@ pub fn skill_block(model: &Model, id: SkillId) -> String {
             text.push_str(&format!("    {keyword} {}\n", patterns_text(model, skill, patterns)));
         }
     }
-    text.push_str(&format!("    cost {}\n}}", skill.cost));
+    text.push_str(&format!("    cost {}\n", skill.cost));
+    if let Some(retry) = skill.decorators.retry {
+        text.push_str(&format!("    retry {retry}\n"));
+        if skill.decorators.backoff_ms > 0 {
+            text.push_str(&format!("    backoff {}\n", format_duration_ms(skill.decorators.backoff_ms)));
+        }
+    }
+    if let Some(timeout) = skill.decorators.timeout_ms {
+        text.push_str(&format!("    timeout {}\n", format_duration_ms(timeout)));
+    }
+    text.push('}');
     text
 }
 

@@ -7,6 +7,7 @@ use super::snapshot::Snapshot;
 use lsp_types::{Hover, HoverContents, HoverParams, MarkupContent, MarkupKind};
 use policyc_ir::model::{ConditionId, Model, SkillId, TypeId};
 use policyc_sema::Symbol;
+use policyc_syntax::lexer::Token;
 use policyc_syntax::{ast, Span};
 
 /// At most this many entities or goals are listed in one hover.
@@ -14,12 +15,46 @@ const LIST_LIMIT: usize = 20;
 
 pub fn hover(snapshot: &Snapshot, params: HoverParams) -> Option<Hover> {
     let offset = snapshot.offset(params.text_document_position_params.position);
+    if let Some((value, span)) = decorator_keyword_at(snapshot, offset) {
+        return Some(Hover {
+            contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value }),
+            range: snapshot.maybe_range(span),
+        });
+    }
     let (symbol, span) = snapshot.maybe_symbol_at(offset)?;
     let value = describe_symbol(snapshot, symbol)?;
     Some(Hover {
         contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value }),
         range: snapshot.maybe_range(span),
     })
+}
+
+/// What `retry`, `backoff` and `timeout` do, when the cursor is on one of the keywords.
+fn decorator_keyword_at(snapshot: &Snapshot, offset: usize) -> Option<(String, Span)> {
+    let text = snapshot.text();
+    let lexed = policyc_syntax::lexer::lex(snapshot.analysis.file, text);
+    let token = lexed
+        .tokens
+        .iter()
+        .find(|t| (t.span.start as usize..=t.span.end as usize).contains(&offset))?;
+    let doc = match token.token {
+        Token::Retry => {
+            "`retry N`: after a failure, N more attempts (each after the `backoff`). When the last one \
+             fails the failure is final for this activation: the Fallback above moves on to the next \
+             alternative, and with none left the run ends with `failure`. Without `retry` a failing \
+             skill is restarted on the next tick."
+        }
+        Token::Backoff => {
+            "`backoff D` (`500ms`, `2s`): wait D of world time before each retry. A condition that \
+             becomes true while waiting ends the wait; halting the skill cancels the timer."
+        }
+        Token::Timeout => {
+            "`timeout D` (`500ms`, `2s`): an attempt running longer than D of world time is cancelled \
+             and counts as a failure (then `retry` decides)."
+        }
+        _ => return None,
+    };
+    Some((format!("{doc}\n\nSame meaning on every target (README \"Retry, backoff, timeout\")."), token.span))
 }
 
 fn code_block(text: &str) -> String {

@@ -84,7 +84,7 @@ pub fn full(snapshot: &Snapshot) -> Option<SemanticTokensResult> {
         let (start, end) = (token.span.start as usize, token.span.end as usize);
         let classified = match token.token {
             Token::LineComment | Token::BlockComment => Some((kind::COMMENT, 0)),
-            Token::Number => Some((kind::NUMBER, 0)),
+            Token::Number | Token::Quantity => Some((kind::NUMBER, 0)),
             Token::Ident => names.get(&token.span.start).copied(),
             Token::Error
             | Token::LParen
@@ -92,6 +92,7 @@ pub fn full(snapshot: &Snapshot) -> Option<SemanticTokensResult> {
             | Token::LBrace
             | Token::RBrace
             | Token::Comma
+            | Token::Minus
             | Token::Colon => None,
             _ => Some((kind::KEYWORD, 0)),
         };
