@@ -40,7 +40,8 @@ fn a_navigation_that_gives_up_ends_the_run_with_failure_on_every_reactive_target
 fn the_same_policy_without_the_clauses_runs_as_before() {
     let dir = fresh_dir("decorators", "plain");
     let source = std::fs::read_to_string(common::root().join(POLICY)).expect("example");
-    let decorator = |line: &&str| ["retry", "backoff", "timeout"].iter().any(|k| line.trim_start().starts_with(k));
+    let decorator =
+        |line: &&str| ["retry", "backoff", "timeout"].iter().any(|k| line.trim_start().starts_with(k));
     let plain: String = source.lines().filter(|line| !decorator(line)).collect::<Vec<_>>().join("\n");
     assert_eq!(source.lines().count() - plain.lines().count(), 3, "the three clauses are gone");
     let path = dir.join("fetch_plain.pol");
@@ -48,7 +49,8 @@ fn the_same_policy_without_the_clauses_runs_as_before() {
     let path = path.to_string_lossy().into_owned();
     for target in ["bt", "fsm", "hfsm"] {
         // The stdlib's fetch under the same scenario is what "as before" means.
-        let before = stdout(&policyc(&["run", "examples/fetch.pol", "--target", target, "--scenario", BLOCKED]));
+        let before =
+            stdout(&policyc(&["run", "examples/fetch.pol", "--target", target, "--scenario", BLOCKED]));
         let out = policyc(&["run", &path, "--target", target, "--scenario", BLOCKED]);
         let text = stdout(&out);
         assert_eq!(out.status.code(), Some(0), "{target}: {text}");
@@ -56,7 +58,11 @@ fn the_same_policy_without_the_clauses_runs_as_before() {
         assert!(starts_of(&text, "MoveTo(cube)") > 3, "{target}: restarted until the obstacle left: {text}");
         assert_eq!(starts_of(&text, "MoveTo(cube)"), starts_of(&before, "MoveTo(cube)"), "{target}");
         let outcome_line = |t: &str| t.lines().take(2).collect::<Vec<_>>().join("\n");
-        assert_eq!(outcome_line(&text), outcome_line(&before), "{target}: same outcome and time as fetch.pol");
+        assert_eq!(
+            outcome_line(&text),
+            outcome_line(&before),
+            "{target}: same outcome and time as fetch.pol"
+        );
     }
 }
 

@@ -506,7 +506,8 @@ fn retry_backoff_and_timeout_in_the_editor() {
         let items = if result.is_array() { result } else { result["items"].clone() };
         items.as_array().unwrap().iter().map(|i| i["label"].as_str().unwrap().to_string()).collect()
     };
-    let items = labels(client.request("textDocument/completion", at(URI, position_of(text, "cost 3\n    ", 0, 11))));
+    let items =
+        labels(client.request("textDocument/completion", at(URI, position_of(text, "cost 3\n    ", 0, 11))));
     assert_eq!(items, ["pre", "post", "del", "cost", "retry", "backoff", "timeout"]);
     // Semantic tokens: the keywords are keywords, the durations numbers.
     let result =

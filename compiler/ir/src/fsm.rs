@@ -961,11 +961,7 @@ impl Fsm {
 
     /// The first preemption out of `source` whose guard holds: the runtime checks this before
     /// ticking the current state, and cancels its skill when one fires.
-    pub fn maybe_preemption(
-        &self,
-        source: StateId,
-        holds: &mut dyn Valuation,
-    ) -> Option<&Transition> {
+    pub fn maybe_preemption(&self, source: StateId, holds: &mut dyn Valuation) -> Option<&Transition> {
         self.outgoing(source).find(|t| match t.trigger {
             Trigger::Guard { guard, role: GuardRole::Preempt } => self.guards.holds(guard, holds),
             _ => false,

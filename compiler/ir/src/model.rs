@@ -129,7 +129,7 @@ impl Decorators {
 
 /// `1500ms` → `1.5s`, `500` → `500ms`, `2000` → `2s`: the shortest exact spelling.
 pub fn format_duration_ms(ms: u64) -> String {
-    if ms >= 1000 && ms % 100 == 0 {
+    if ms >= 1000 && ms.is_multiple_of(100) {
         let seconds = ms as f64 / 1000.0;
         format!("{seconds}s")
     } else {

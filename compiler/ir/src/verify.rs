@@ -139,7 +139,10 @@ impl Valuation<'_> {
 fn bt_decision(bt: &Bt, valuation: &Valuation) -> Decision {
     let (tick, gave_up) = tick_memoryless_with(
         bt,
-        &mut WithGiveUps(|atom: &GroundAtom| valuation.atom(atom), |action: &GroundAction| valuation.gave_up(action)),
+        &mut WithGiveUps(
+            |atom: &GroundAtom| valuation.atom(atom),
+            |action: &GroundAction| valuation.gave_up(action),
+        ),
     );
     match (tick.outcome, tick.action) {
         (Outcome::Running, Some(node)) => Decision::Action(node),
@@ -214,11 +217,18 @@ fn actions_with_retry(bt: &Bt, model: &Model) -> Vec<GroundAction> {
 }
 
 /// Check `fsm` and `hfsm` (lowered from `bt`, possibly modified by a test) against `bt`.
-pub fn verify_targets(bt: &Bt, model: &Model, fsm: &Fsm, hfsm: &Hfsm, options: VerifyOptions) -> VerifyReport {
+pub fn verify_targets(
+    bt: &Bt,
+    model: &Model,
+    fsm: &Fsm,
+    hfsm: &Hfsm,
+    options: VerifyOptions,
+) -> VerifyReport {
     let atoms = AtomTable::of_bt(bt);
     let index: HashMap<&GroundAtom, usize> = atoms.atoms.iter().enumerate().map(|(i, a)| (a, i)).collect();
     let retrying = actions_with_retry(bt, model);
-    let give_up_index: HashMap<&GroundAction, usize> = retrying.iter().enumerate().map(|(i, a)| (a, i)).collect();
+    let give_up_index: HashMap<&GroundAction, usize> =
+        retrying.iter().enumerate().map(|(i, a)| (a, i)).collect();
     // Every condition and every "gave up" is one bit of the valuation.
     let k = atoms.len() + retrying.len();
     let exhaustive = k as u32 <= options.exhaustive_bits;

@@ -9,8 +9,8 @@
 //! - a missing `}` right before the next item (or the end of the file) is reported and assumed.
 
 use crate::ast::{
-    self, Atom, Clause, ClauseKind, ConditionDecl, EntityDecl, ForClause, Goal, GoalKind, Ident, Item, Param,
-    DecoratorKind, Quantity, SkillDecl, TaskDecl, Term, TypeDecl, UseDecl,
+    self, Atom, Clause, ClauseKind, ConditionDecl, DecoratorKind, EntityDecl, ForClause, Goal, GoalKind,
+    Ident, Item, Param, Quantity, SkillDecl, TaskDecl, Term, TypeDecl, UseDecl,
 };
 use crate::diagnostic::{sort_diagnostics, Code, Diagnostic};
 #[cfg(test)]
@@ -339,7 +339,13 @@ where
         .then(braced_body(clause_parser(text), |token| {
             matches!(
                 token,
-                Token::Pre | Token::Post | Token::Del | Token::Cost | Token::Retry | Token::Backoff | Token::Timeout
+                Token::Pre
+                    | Token::Post
+                    | Token::Del
+                    | Token::Cost
+                    | Token::Retry
+                    | Token::Backoff
+                    | Token::Timeout
             )
         }))
         .map_with(|((name, params), clauses), e| {
@@ -530,9 +536,11 @@ where
                 span: e.span(),
             }
         });
-    let decorator_clause = decorator_kind
-        .then(value)
-        .map_with(|(kind, value), e| Clause::Decorator { kind, value, span: e.span() });
+    let decorator_clause = decorator_kind.then(value).map_with(|(kind, value), e| Clause::Decorator {
+        kind,
+        value,
+        span: e.span(),
+    });
 
     atoms_clause.or(cost_clause).or(decorator_clause)
 }

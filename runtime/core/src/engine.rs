@@ -12,8 +12,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 
 use policyc_ir::model::{
-    format_duration_ms, ConditionId, Decorators, EntityId, GroundAction, GroundAtom, Model, ParamDef, SkillId,
-    TypeId,
+    format_duration_ms, ConditionId, Decorators, EntityId, GroundAction, GroundAtom, Model, ParamDef,
+    SkillId, TypeId,
 };
 use policyc_syntax::{Code, Diagnostic, Span};
 
@@ -745,7 +745,10 @@ impl<W: World + ?Sized> Engine<W> {
                     _ => now,
                 };
                 let timed_out = attempt_running
-                    && activation.decorators.timeout_ms.is_some_and(|ms| now - since + TIME_EPSILON >= ms as f64 / 1000.0);
+                    && activation
+                        .decorators
+                        .timeout_ms
+                        .is_some_and(|ms| now - since + TIME_EPSILON >= ms as f64 / 1000.0);
                 let status = if timed_out {
                     self.time_out(world, action, node, activation.decorators, trace);
                     Status::Failure
@@ -770,7 +773,14 @@ impl<W: World + ?Sized> Engine<W> {
     }
 
     /// An attempt of `action` ran past its `timeout`: cancel it, and count it as a failure.
-    fn time_out(&mut self, world: &mut W, action: u32, node: u32, decorators: Decorators, trace: &mut dyn TraceSink) {
+    fn time_out(
+        &mut self,
+        world: &mut W,
+        action: u32,
+        node: u32,
+        decorators: Decorators,
+        trace: &mut dyn TraceSink,
+    ) {
         let limit = format_duration_ms(decorators.timeout_ms.unwrap_or(0));
         let reason = format!("timed out after {limit}");
         if let Some(running) = self.running.take() {
@@ -888,13 +898,7 @@ impl<W: World + ?Sized> Engine<W> {
         }
     }
 
-    fn tick_plain(
-        &mut self,
-        world: &mut W,
-        action: u32,
-        node: u32,
-        trace: &mut dyn TraceSink,
-    ) -> Status {
+    fn tick_plain(&mut self, world: &mut W, action: u32, node: u32, trace: &mut dyn TraceSink) -> Status {
         let wanted = RunningSkill { action, node };
         if self.running != Some(wanted) {
             // Cancel first, so two skills never run at the same instant.

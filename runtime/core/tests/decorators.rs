@@ -4,7 +4,9 @@
 
 use policyc_ir::fsm::Fsm;
 use policyc_ir::hfsm::Hfsm;
-use policyc_runtime::{MemoryTrace, Outcome, Policy, RunConfig, RunSummary, Scenario, SymbolicWorld, TraceEvent};
+use policyc_runtime::{
+    MemoryTrace, Outcome, Policy, RunConfig, RunSummary, Scenario, SymbolicWorld, TraceEvent,
+};
 
 /// `Drive` is the cheaper achiever of `RobotAt(dock)`, `Crawl` its alternative.
 fn parking(drive_clauses: &str) -> String {
@@ -47,7 +49,8 @@ fn run(source: &str, target: &str, scenario: &str) -> (RunSummary, Vec<TraceEven
     let scenario = Scenario::parse(scenario, model).expect("scenario");
     let mut world = SymbolicWorld::new(model, &scenario, 0);
     let mut trace = MemoryTrace::default();
-    let summary = policyc_runtime::run(&policy, model, &mut world, &RunConfig::default(), &mut trace).expect("binds");
+    let summary =
+        policyc_runtime::run(&policy, model, &mut world, &RunConfig::default(), &mut trace).expect("binds");
     (summary, trace.events)
 }
 
@@ -61,8 +64,12 @@ fn skill_events(events: &[TraceEvent]) -> Vec<(u64, String)> {
             TraceEvent::SkillFailure { tick, action, reason, .. } => {
                 Some((*tick, format!("failure {action}: {reason}")))
             }
-            TraceEvent::SkillCancel { tick, action, reason, .. } => Some((*tick, format!("cancel {action}: {reason}"))),
-            TraceEvent::Retry { tick, action, attempt, .. } => Some((*tick, format!("retry {action} #{attempt}"))),
+            TraceEvent::SkillCancel { tick, action, reason, .. } => {
+                Some((*tick, format!("cancel {action}: {reason}")))
+            }
+            TraceEvent::Retry { tick, action, attempt, .. } => {
+                Some((*tick, format!("retry {action} #{attempt}")))
+            }
             TraceEvent::GiveUp { tick, action, .. } => Some((*tick, format!("give up {action}"))),
             _ => None,
         })
@@ -105,8 +112,7 @@ fn retries_wait_for_the_backoff_then_a_final_failure_ends_the_run() {
         let (summary, events) = run(&source, target, scenario);
         assert_eq!(summary.outcome, Outcome::Failure, "{target}: {}", summary.reason);
         assert_eq!(
-            summary.reason,
-            "Drive(dock) failed all 3 attempts (retry 2); last failure: wheel slip",
+            summary.reason, "Drive(dock) failed all 3 attempts (retry 2); last failure: wheel slip",
             "{target}"
         );
         assert_eq!(summary.skills["Drive(dock)"].starts, 3, "{target}");

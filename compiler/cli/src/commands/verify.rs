@@ -51,7 +51,11 @@ pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode,
     let how = if report.exhaustive {
         format!("all {} valuations of {leaves}", report.valuations)
     } else {
-        format!("{} sampled valuations of {leaves} (seed {})", report.valuations, report.seed.unwrap_or(options.seed))
+        format!(
+            "{} sampled valuations of {leaves} (seed {})",
+            report.valuations,
+            report.seed.unwrap_or(options.seed)
+        )
     };
     match &report.counterexample {
         None => {

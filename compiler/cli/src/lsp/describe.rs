@@ -2,7 +2,8 @@
 //! `skill Place(o: Object, at: Location)`, `InHand(o)`, `entity cube: Object`.
 
 use policyc_ir::model::{
-    format_duration_ms, AtomPattern, ConditionId, EntityId, Model, ParamDef, PatternArg, SkillDef, SkillId, TypeId,
+    format_duration_ms, AtomPattern, ConditionId, EntityId, Model, ParamDef, PatternArg, SkillDef, SkillId,
+    TypeId,
 };
 
 fn type_name(model: &Model, ty: TypeId) -> &str {

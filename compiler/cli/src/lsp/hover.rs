@@ -33,10 +33,8 @@ pub fn hover(snapshot: &Snapshot, params: HoverParams) -> Option<Hover> {
 fn decorator_keyword_at(snapshot: &Snapshot, offset: usize) -> Option<(String, Span)> {
     let text = snapshot.text();
     let lexed = policyc_syntax::lexer::lex(snapshot.analysis.file, text);
-    let token = lexed
-        .tokens
-        .iter()
-        .find(|t| (t.span.start as usize..=t.span.end as usize).contains(&offset))?;
+    let token =
+        lexed.tokens.iter().find(|t| (t.span.start as usize..=t.span.end as usize).contains(&offset))?;
     let doc = match token.token {
         Token::Retry => {
             "`retry N`: after a failure, N more attempts (each after the `backoff`). When the last one \

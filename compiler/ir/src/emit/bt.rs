@@ -451,7 +451,10 @@ fn btcpp_decorated(out: &mut String, depth: usize, leaf: &str, decorators: &Deco
     // (open tag, close tag) from the outside in; the leaf goes innermost.
     let mut layers: Vec<(String, &'static str)> = Vec::new();
     if let Some(retry) = decorators.retry {
-        layers.push((format!("<RetryUntilSuccessful num_attempts=\"{}\">", retry + 1), "</RetryUntilSuccessful>"));
+        layers.push((
+            format!("<RetryUntilSuccessful num_attempts=\"{}\">", retry + 1),
+            "</RetryUntilSuccessful>",
+        ));
     }
     let backoff = decorators.retry.is_some() && decorators.backoff_ms > 0;
     if backoff {

@@ -336,7 +336,9 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
     let any_decorated = fsm.states.iter().any(|state| decorated(&state.kind).is_some_and(|d| !d.is_plain()));
     if any_decorated {
         out.push_str("  <datamodel>\n");
-        out.push_str("    <data id=\"attempts\" expr=\"{}\"/>  <!-- failed attempts per action, this activation -->\n");
+        out.push_str(
+            "    <data id=\"attempts\" expr=\"{}\"/>  <!-- failed attempts per action, this activation -->\n",
+        );
         out.push_str("    <data id=\"gaveUp\" expr=\"{}\"/>  <!-- actions whose retry is exhausted -->\n");
         out.push_str("  </datamodel>\n");
     }
@@ -364,7 +366,8 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
             .of(fsm, id)
             .find(|t| t.trigger == Trigger::Outcome(Outcome::Failure))
             .map(|t| state_ids[t.target.index()].clone());
-        let initial = if decorators.is_some() { format!(" initial=\"{xml_id}.attempt\"") } else { String::new() };
+        let initial =
+            if decorators.is_some() { format!(" initial=\"{xml_id}.attempt\"") } else { String::new() };
         let _ = writeln!(out, "  <state id=\"{xml_id}\"{initial}>");
         if state.kind == StateKind::Selector {
             // A skill that gave up gets its attempts again once the tree no longer reaches it.
@@ -382,9 +385,13 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
             }
         }
         match (state.kind.action(), decorators) {
-            (Some(action), Some(decorators)) => {
-                scxml_decorated(out, xml_id, &model.action_name(action), &decorators, failure_target.as_deref())
-            }
+            (Some(action), Some(decorators)) => scxml_decorated(
+                out,
+                xml_id,
+                &model.action_name(action),
+                &decorators,
+                failure_target.as_deref(),
+            ),
             (Some(action), None) => {
                 let _ = writeln!(
                     out,
@@ -456,7 +463,13 @@ pub fn fsm_scxml(fsm: &Fsm, model: &Model) -> String {
 /// skill with the timeout as a delayed event, a transient `.failed` child that counts the
 /// failure and either waits in `.backoff` or gives up (to `failure_target`, the state's Failure
 /// transition in the FSM), and `.backoff`, whose delayed event starts the next attempt.
-fn scxml_decorated(out: &mut String, id: &str, action: &str, decorators: &Decorators, failure_target: Option<&str>) {
+fn scxml_decorated(
+    out: &mut String,
+    id: &str,
+    action: &str,
+    decorators: &Decorators,
+    failure_target: Option<&str>,
+) {
     let name = xml_escape(action);
     let _ = writeln!(out, "    <onentry><assign location=\"attempts['{name}']\" expr=\"0\"/></onentry>");
     let _ = writeln!(out, "    <state id=\"{id}.attempt\">");
@@ -669,7 +682,9 @@ pub fn hfsm_json(hfsm: &Hfsm, model: &Model) -> Value {
                 ContainerKind::Condition(atom) => entry["atom"] = json!(model.atom_name(atom)),
                 ContainerKind::Action(action) => {
                     entry["action"] = json!(model.action_name(action));
-                    if let Some(skill) = model.skills.get(action.skill.index()).filter(|s| !s.decorators.is_plain()) {
+                    if let Some(skill) =
+                        model.skills.get(action.skill.index()).filter(|s| !s.decorators.is_plain())
+                    {
                         // The decorator container around the action (README "Retry, backoff, timeout").
                         entry["decorators"] = json!(skill.decorators);
                     }

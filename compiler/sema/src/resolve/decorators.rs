@@ -1,6 +1,9 @@
 //! The `retry`, `backoff` and `timeout` clauses of a skill: each value checked as written (the
 //! parser accepts any sign, number and unit so that every mistake gets its own diagnostic),
 //! each clause at most once, and `backoff` only together with `retry`.
+// A check returns its diagnostic by value: it runs once per clause, so the size of the `Err`
+// does not matter.
+#![allow(clippy::result_large_err)]
 
 use policyc_ir::model::{format_duration_ms, Decorators};
 use policyc_syntax::ast::{DecoratorKind, Quantity};
@@ -41,10 +44,14 @@ impl DecoratorClauses {
         let keyword = kind.keyword();
         if let Some(first) = self.seen[slot(kind)] {
             diagnostics.push(
-                Diagnostic::new(Code::DuplicateClause, format!("skill `{skill}` declares `{keyword}` twice"), span)
-                    .with_primary_message(format!("second `{keyword}`"))
-                    .with_label(first, format!("first `{keyword}` here"))
-                    .with_help(format!("keep one `{keyword}` clause")),
+                Diagnostic::new(
+                    Code::DuplicateClause,
+                    format!("skill `{skill}` declares `{keyword}` twice"),
+                    span,
+                )
+                .with_primary_message(format!("second `{keyword}`"))
+                .with_label(first, format!("first `{keyword}` here"))
+                .with_help(format!("keep one `{keyword}` clause")),
             );
             return;
         }
@@ -56,11 +63,16 @@ impl DecoratorClauses {
                 if ms == 0 {
                     Err(Diagnostic::new(
                         Code::ZeroTimeout,
-                        format!("`timeout {}` would cancel every attempt of `{skill}` as it starts", written(value)),
+                        format!(
+                            "`timeout {}` would cancel every attempt of `{skill}` as it starts",
+                            written(value)
+                        ),
                         value.span,
                     )
                     .with_primary_message("zero timeout")
-                    .with_help("give the longest time an attempt may take, e.g. `timeout 30s`, or remove `timeout`"))
+                    .with_help(
+                        "give the longest time an attempt may take, e.g. `timeout 30s`, or remove `timeout`",
+                    ))
                 } else {
                     self.decorators.timeout_ms = Some(ms);
                     Ok(())
@@ -74,7 +86,9 @@ impl DecoratorClauses {
 
     /// The checked clauses; warns about a `backoff` that has no `retry` to wait for.
     pub(super) fn finish(self, skill: &str, diagnostics: &mut Vec<Diagnostic>) -> Decorators {
-        if let (Some(backoff), None) = (self.seen[slot(DecoratorKind::Backoff)], self.seen[slot(DecoratorKind::Retry)]) {
+        if let (Some(backoff), None) =
+            (self.seen[slot(DecoratorKind::Backoff)], self.seen[slot(DecoratorKind::Retry)])
+        {
             diagnostics.push(
                 Diagnostic::new(
                     Code::BackoffWithoutRetry,
@@ -91,7 +105,12 @@ impl DecoratorClauses {
 
 /// The value as the author wrote it, for messages.
 fn written(value: &Quantity) -> String {
-    format!("{}{}{}", if value.negative { "-" } else { "" }, value.number, value.unit.as_deref().unwrap_or(""))
+    format!(
+        "{}{}{}",
+        if value.negative { "-" } else { "" },
+        value.number,
+        value.unit.as_deref().unwrap_or("")
+    )
 }
 
 fn retry_count(value: &Quantity) -> Result<u32, Diagnostic> {
@@ -121,7 +140,9 @@ fn retry_count(value: &Quantity) -> Result<u32, Diagnostic> {
             value.span,
         )
         .with_primary_message("too many")
-        .with_help(format!("allow at most `retry {MAX_RETRY}`; a skill without `retry` is restarted without limit"))),
+        .with_help(format!(
+            "allow at most `retry {MAX_RETRY}`; a skill without `retry` is restarted without limit"
+        ))),
         _ => Err(Diagnostic::new(
             Code::InvalidRetryCount,
             format!("`retry {text}` is not a whole number of attempts"),
@@ -135,11 +156,16 @@ fn retry_count(value: &Quantity) -> Result<u32, Diagnostic> {
 fn duration_ms(kind: DecoratorKind, value: &Quantity) -> Result<u64, Diagnostic> {
     let keyword = kind.keyword();
     let text = written(value);
-    let example = if kind == DecoratorKind::Backoff { "`backoff 500ms` or `backoff 2s`" } else { "`timeout 30s`" };
+    let example =
+        if kind == DecoratorKind::Backoff { "`backoff 500ms` or `backoff 2s`" } else { "`timeout 30s`" };
     if value.negative {
-        return Err(Diagnostic::new(Code::NegativeValue, format!("`{keyword} {text}` is negative"), value.span)
-            .with_primary_message("a duration below zero")
-            .with_help(format!("durations are zero or more, e.g. {example}")));
+        return Err(Diagnostic::new(
+            Code::NegativeValue,
+            format!("`{keyword} {text}` is negative"),
+            value.span,
+        )
+        .with_primary_message("a duration below zero")
+        .with_help(format!("durations are zero or more, e.g. {example}")));
     }
     let number: f64 = value.number.parse().unwrap_or(f64::INFINITY);
     let scale = match value.unit.as_deref() {
@@ -194,7 +220,10 @@ fn duration_ms(kind: DecoratorKind, value: &Quantity) -> Result<u64, Diagnostic>
             value.span,
         )
         .with_primary_message("below a millisecond")
-        .with_help(format!("round to whole milliseconds, e.g. `{}`", format_duration_ms(ms.round() as u64))));
+        .with_help(format!(
+            "round to whole milliseconds, e.g. `{}`",
+            format_duration_ms(ms.round() as u64)
+        )));
     }
     Ok(ms as u64)
 }

@@ -175,7 +175,17 @@ impl ModelBuilder {
         let post = post.iter().map(|a| self.pattern(a, &params)).collect();
         let del = del.iter().map(|a| self.pattern(a, &params)).collect();
         let decl_span = Span { file: FileId(0), start, end: self.next_offset };
-        self.model.skills.push(SkillDef { name, params, pre, post, del, cost, decorators: Default::default(), span, decl_span });
+        self.model.skills.push(SkillDef {
+            name,
+            params,
+            pre,
+            post,
+            del,
+            cost,
+            decorators: Default::default(),
+            span,
+            decl_span,
+        });
         self
     }
 
