@@ -299,3 +299,29 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 192, ..ProptestConfig::default() })]
+
+    /// With `retry` on random skills, the FSM's SELECTOR (with its FAILURE state and give-up
+    /// guards) and the HFSM still decide as the BT in every valuation of the conditions and of
+    /// which skills gave up (README "Retry, backoff, timeout").
+    #[test]
+    fn random_policies_with_retry_verify(bytes in prop::collection::vec(any::<u8>(), 160), retry_mask in any::<u16>()) {
+        let builder = random_domain(&bytes);
+        let mut model = builder.build();
+        for (index, skill) in model.skills.iter_mut().enumerate() {
+            if retry_mask >> (index % 16) & 1 == 1 {
+                skill.decorators.retry = Some((index % 3) as u32);
+            }
+        }
+        let planned = plan(&model, &model.tasks[0], Options { allow_chattering: true });
+        if let Some(bt) = &planned.bt {
+            let options = policyc_ir::verify::VerifyOptions { exhaustive_bits: 12, samples: 1 << 11, seed: 7 };
+            let report = policyc_ir::verify::verify(bt, &model, options);
+            if let Some(counterexample) = &report.counterexample {
+                prop_assert!(false, "{}", counterexample.describe(bt, &model));
+            }
+        }
+    }
+}
