@@ -10,10 +10,16 @@
 //!
 //! `run TARGET: OUTCOME` then optional `goal=`, `started=` (skills started) and `preempted=`
 //! (skills cancelled) checks. This is where the lowering bugs fuzzing found are kept.
+//!
+//! Each file also has an insta snapshot (`tests/tests/snapshots/lowering__<file>.snap`) of every
+//! task's BT, FSM, seq-FSM and HFSM text and its metrics JSON, so a change in what the back end
+//! builds shows as a reviewed diff.
 
 use std::path::PathBuf;
 
+use policyc_ir::emit;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
+use policyc_ir::metrics::task_metrics;
 use policyc_ir::verify::{verify, VerifyOptions};
 use policyc_runtime::{run, NoTrace, Policy, RunConfig, RunSummary, Scenario, SymbolicWorld};
 use policyc_sema::{analyze, Analysis, Options, Stdlib};
@@ -112,12 +118,22 @@ fn check_file(path: &PathBuf) -> Result<usize, String> {
     let scenario = Scenario::parse(&file.scenario, &analysis.model).map_err(|e| e.to_string())?;
     let model = &analysis.model;
     let mut problems = Vec::new();
+    let mut snapshot = String::new();
     for bt in analysis.bts.iter().flatten() {
         let report = verify(bt, model, VerifyOptions::default());
         if let Some(counterexample) = report.counterexample {
             problems.push(format!("verify: {}", counterexample.describe(bt, model)));
         }
         let (fsm, seq, hfsm) = (lower_fsm(bt, model), lower_seq_fsm(bt, model), lower_hfsm(bt, model));
+        let metrics = serde_json::to_string_pretty(&task_metrics(bt, model)).map_err(|e| e.to_string())?;
+        snapshot.push_str(&format!(
+            "== task {}\n-- bt\n{}-- fsm\n{}-- seq-fsm\n{}-- hfsm\n{}-- metrics\n{metrics}\n",
+            bt.task,
+            emit::bt::text(model, bt),
+            emit::fsm::fsm_text(&fsm, model),
+            emit::fsm::fsm_text(&seq, model),
+            emit::fsm::hfsm_text(&hfsm, model),
+        ));
         for run_directive in &file.runs {
             let policy = match run_directive.target.as_str() {
                 "bt" => Policy::Bt(bt),
@@ -134,6 +150,10 @@ fn check_file(path: &PathBuf) -> Result<usize, String> {
             }
         }
     }
+    let stem = path.file_stem().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    insta::with_settings!({ snapshot_suffix => stem, prepend_module_to_snapshot => false }, {
+        insta::assert_snapshot!("lowering", snapshot);
+    });
     if problems.is_empty() {
         Ok(file.runs.len())
     } else {
