@@ -216,28 +216,43 @@ fn actions_with_retry(bt: &Bt, model: &Model) -> Vec<GroundAction> {
     out
 }
 
-/// Check `fsm` and `hfsm` (lowered from `bt`, possibly modified by a test) against `bt`.
-pub fn verify_targets(
-    bt: &Bt,
-    model: &Model,
-    fsm: &Fsm,
-    hfsm: &Hfsm,
+/// The leaves of a valuation: the BT's ground conditions and the ground actions whose skill
+/// has `retry` (whether each gave up), in a fixed order.
+#[derive(Clone, Debug)]
+pub struct Leaves {
+    pub atoms: Vec<GroundAtom>,
+    pub give_ups: Vec<GroundAction>,
+}
+
+impl Leaves {
+    pub fn of_bt(bt: &Bt, model: &Model) -> Leaves {
+        Leaves { atoms: AtomTable::of_bt(bt).atoms, give_ups: actions_with_retry(bt, model) }
+    }
+}
+
+/// Enumerate (or sample) every valuation of `leaves` — `values[i]` for `leaves.atoms[i]`,
+/// `gave_up[j]` for `leaves.give_ups[j]` — and stop at the first for which `compare` returns a
+/// disagreement `(bt's decision, other's decision, which other)`. The one enumeration behind
+/// [`verify_targets`] (the compiler's evaluators) and the runtime's check of its executors.
+pub fn check_valuations(
+    leaves: &Leaves,
     options: VerifyOptions,
+    mut compare: impl FnMut(&[bool], &[bool]) -> Option<(Decision, Decision, Checked)>,
 ) -> VerifyReport {
-    let atoms = AtomTable::of_bt(bt);
-    let index: HashMap<&GroundAtom, usize> = atoms.atoms.iter().enumerate().map(|(i, a)| (a, i)).collect();
-    let retrying = actions_with_retry(bt, model);
-    let give_up_index: HashMap<&GroundAction, usize> =
-        retrying.iter().enumerate().map(|(i, a)| (a, i)).collect();
     // Every condition and every "gave up" is one bit of the valuation.
-    let k = atoms.len() + retrying.len();
+    let k = leaves.atoms.len() + leaves.give_ups.len();
     let exhaustive = k as u32 <= options.exhaustive_bits;
     let total: u64 = if exhaustive { 1u64 << k } else { options.samples };
     let mut state = options.seed | 1;
     let mut bits = vec![false; k];
-    let table = fsm.outgoing_table();
-    let selector: Vec<&Transition> =
-        fsm.maybe_selector().map(|id| table.of(fsm, id).collect()).unwrap_or_default();
+    let report = |valuations: u64, counterexample: Option<Counterexample>| VerifyReport {
+        conditions: leaves.atoms.len(),
+        give_ups: leaves.give_ups.len(),
+        valuations,
+        exhaustive,
+        seed: (!exhaustive).then_some(options.seed),
+        counterexample,
+    };
     for n in 0..total {
         if exhaustive {
             for (bit, value) in bits.iter_mut().enumerate() {
@@ -252,42 +267,45 @@ pub fn verify_targets(
                 *value = state & 1 == 1;
             }
         }
-        let (values, gave_up) = bits.split_at(atoms.len());
-        let valuation = Valuation { atoms: &index, give_ups: &give_up_index, values, gave_up };
-        let expected = bt_decision(bt, &valuation);
-        for (target, got) in [
-            (Checked::Fsm, fsm_decision(fsm, &selector, &valuation)),
-            (Checked::Hfsm, hfsm_decision(hfsm, &valuation)),
-        ] {
-            if got != expected {
-                let conditions = atoms.atoms.iter().cloned().zip(values.iter().copied()).collect();
-                let given_up =
-                    retrying.iter().zip(gave_up).filter(|(_, &g)| g).map(|(a, _)| a.clone()).collect();
-                return VerifyReport {
-                    conditions: atoms.len(),
-                    give_ups: retrying.len(),
-                    valuations: n + 1,
-                    exhaustive,
-                    seed: (!exhaustive).then_some(options.seed),
-                    counterexample: Some(Counterexample {
-                        valuation: conditions,
-                        gave_up: given_up,
-                        bt: expected,
-                        other: got,
-                        target,
-                    }),
-                };
-            }
+        let (values, gave_up) = bits.split_at(leaves.atoms.len());
+        if let Some((expected, got, target)) = compare(values, gave_up) {
+            let valuation = leaves.atoms.iter().cloned().zip(values.iter().copied()).collect();
+            let given_up =
+                leaves.give_ups.iter().zip(gave_up).filter(|(_, &g)| g).map(|(a, _)| a.clone()).collect();
+            let counterexample =
+                Counterexample { valuation, gave_up: given_up, bt: expected, other: got, target };
+            return report(n + 1, Some(counterexample));
         }
     }
-    VerifyReport {
-        conditions: atoms.len(),
-        give_ups: retrying.len(),
-        valuations: total,
-        exhaustive,
-        seed: (!exhaustive).then_some(options.seed),
-        counterexample: None,
-    }
+    report(total, None)
+}
+
+/// Check `fsm` and `hfsm` (lowered from `bt`, possibly modified by a test) against `bt`.
+pub fn verify_targets(
+    bt: &Bt,
+    model: &Model,
+    fsm: &Fsm,
+    hfsm: &Hfsm,
+    options: VerifyOptions,
+) -> VerifyReport {
+    let leaves = Leaves::of_bt(bt, model);
+    let index: HashMap<&GroundAtom, usize> = leaves.atoms.iter().enumerate().map(|(i, a)| (a, i)).collect();
+    let give_up_index: HashMap<&GroundAction, usize> =
+        leaves.give_ups.iter().enumerate().map(|(i, a)| (a, i)).collect();
+    let table = fsm.outgoing_table();
+    let selector: Vec<&Transition> =
+        fsm.maybe_selector().map(|id| table.of(fsm, id).collect()).unwrap_or_default();
+    check_valuations(&leaves, options, |values, gave_up| {
+        let valuation = Valuation { atoms: &index, give_ups: &give_up_index, values, gave_up };
+        let expected = bt_decision(bt, &valuation);
+        [
+            (Checked::Fsm, fsm_decision(fsm, &selector, &valuation)),
+            (Checked::Hfsm, hfsm_decision(hfsm, &valuation)),
+        ]
+        .into_iter()
+        .find(|(_, got)| *got != expected)
+        .map(|(target, got)| (expected, got, target))
+    })
 }
 
 /// Lower `bt` and check BT ≡ FSM ≡ HFSM.

@@ -379,6 +379,11 @@ pub(crate) struct Catalog {
 }
 
 impl Catalog {
+    /// The index of a ground action already registered.
+    pub(crate) fn maybe_action_index(&self, action: &GroundAction) -> Option<u32> {
+        self.actions.get(action).copied()
+    }
+
     pub(crate) fn action(&mut self, action: &GroundAction) -> u32 {
         if let Some(&index) = self.actions.get(action) {
             return index;
@@ -1047,6 +1052,26 @@ impl<W: World + ?Sized> Engine<W> {
     pub(crate) fn halt_unreached(&mut self, world: &mut W, trace: &mut dyn TraceSink) {
         if self.running.is_some() && !self.running_polled {
             self.cancel_running(world, trace, CancelReason::NotReached);
+        }
+    }
+
+    /// Start a fresh decision (the executor check of `verify`): nothing runs, every activation
+    /// is idle except the actions in `given_up`, which gave up; the tick count moves on so
+    /// executors do not mistake the new decision for the previous tick.
+    pub(crate) fn restart_decision(&mut self, given_up: &[u32]) {
+        self.running = None;
+        self.running_polled = false;
+        self.stop = None;
+        self.last_give_up = None;
+        self.tick += 1;
+        for activation in self.activations.iter_mut().flatten() {
+            activation.reset();
+            activation.ticked = false;
+        }
+        for &action in given_up {
+            if let Some(activation) = self.activations.get_mut(action as usize).and_then(Option::as_mut) {
+                activation.phase = Phase::Exhausted;
+            }
         }
     }
 

@@ -76,6 +76,7 @@ pub mod rng;
 pub mod skill;
 pub mod symbolic;
 pub mod trace;
+pub mod verify;
 
 use policyc_ir::bt::Bt;
 use policyc_ir::fsm::{Fsm, FsmFlavor};
@@ -90,6 +91,7 @@ pub use trace::{
     failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome,
     RunSummary, SkillCounts, TraceEvent, TraceSink,
 };
+pub use verify::verify_executors;
 
 use engine::{CancelReason, Catalog, Engine};
 use exec::bt::{BtExecutor, FlatBt};

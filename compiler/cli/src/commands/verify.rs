@@ -1,11 +1,14 @@
 //! `policyc verify FILE`: in every valuation of the task's ground conditions, the BT, the
-//! fault-tolerant FSM's SELECTOR and the HFSM choose the same action (SPEC §4).
+//! fault-tolerant FSM's SELECTOR and the HFSM choose the same action (SPEC §4) — checked twice:
+//! on the compiler's evaluators of the lowered structures (`policyc_ir::verify`) and on the
+//! runtime's executors that `run` and `batch` use (`policyc_runtime::verify`).
 
 use super::{analyze_for_task, expect_bt, options};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_ir::verify::{verify, VerifyOptions};
+use policyc_ir::lower::{lower_fsm, lower_hfsm};
+use policyc_ir::verify::{verify, VerifyOptions, VerifyReport};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -41,7 +44,20 @@ pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode,
     if let Some(samples) = args.samples {
         options.samples = samples;
     }
-    let report = verify(bt, &analysis.model, options);
+    let compiled = verify(bt, &analysis.model, options);
+    let report = if compiled.counterexample.is_some() {
+        compiled
+    } else {
+        let model = &analysis.model;
+        let (fsm, hfsm) = (lower_fsm(bt, model), lower_hfsm(bt, model));
+        match policyc_runtime::verify_executors(bt, model, &fsm, &hfsm, options) {
+            Ok(executors) => executors,
+            // Every declared skill and condition is implemented by the check's own world; a
+            // binding error would be a bug of the check, reported as such.
+            Err(error) => return Err(CliError(format!("verify could not bind the executors: {error}"))),
+        }
+    };
+    let report: VerifyReport = report;
     // With `retry`, each ground action that can give up is one more bit of a valuation.
     let leaves = match report.give_ups {
         0 => format!("{} conditions", report.conditions),
@@ -59,7 +75,13 @@ pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode,
     };
     match &report.counterexample {
         None => {
-            write_output(None, &format!("verified task {}: BT ≡ FSM ≡ HFSM on {how}\n", bt.task))?;
+            write_output(
+                None,
+                &format!(
+                    "verified task {}: BT ≡ FSM ≡ HFSM on {how}, in the lowered structures and in the runtime's executors\n",
+                    bt.task
+                ),
+            )?;
             Ok(ExitCode::SUCCESS)
         }
         Some(counterexample) => {

@@ -36,8 +36,8 @@ enum Kind {
 }
 
 #[derive(Clone, Copy, Debug)]
-struct FlatTransition {
-    target: u32,
+pub(crate) struct FlatTransition {
+    pub(crate) target: u32,
     /// `None` for an outcome transition.
     guard: Option<u32>,
     outcome: Option<Status>,
@@ -144,6 +144,21 @@ impl FsmExecutor {
             ran_at: vec![0; state_count],
             sequential: fsm.flavor == policyc_ir::fsm::FsmFlavor::Sequential,
         }
+    }
+
+    /// Back to the initial state with no state marked as run (the executor check of `verify`
+    /// starts every valuation from SELECTOR).
+    pub(crate) fn restart(&mut self, initial: u32) {
+        self.current = initial.min(self.states.len().saturating_sub(1) as u32);
+        self.ran_at.iter_mut().for_each(|stamp| *stamp = 0);
+    }
+
+    /// For tests of `verify`: one state's transitions in the executor's own table (preemptions
+    /// first, then the state's own in check order), to corrupt.
+    #[cfg(test)]
+    pub(crate) fn transitions_of_mut(&mut self, state: u32) -> &mut [FlatTransition] {
+        let range = self.transitions_of(state);
+        &mut self.transitions[range]
     }
 
     pub(crate) fn state_count(&self) -> usize {
