@@ -1,0 +1,122 @@
+//! Every example's btcpp XML loads in the real BehaviorTree.CPP 4.10 and BT.CPP builds exactly
+//! policyc's tree from it (same kinds, IDs and port values, same node count); malformed XML
+//! and XML that does not match its `<TreeNodesModel>` are errors, never aborts.
+
+mod common;
+
+use common::{examples, expected_outline};
+use policyc_btcpp::{check, skip_without_btcpp};
+
+#[test]
+fn every_example_loads_as_policyc_built_it() {
+    if skip_without_btcpp("every_example_loads_as_policyc_built_it") {
+        return;
+    }
+    let examples = examples();
+    for example in &examples {
+        let xml = example.xml();
+        let outline = check(&xml)
+            .unwrap_or_else(|err| panic!("{}: BT.CPP refused the XML: {err}\n{xml}", example.file));
+        let (nodes, text) = expected_outline(example.model(), example.bt());
+        assert_eq!(outline.text, text, "{}: BT.CPP's tree differs from policyc's", example.file);
+        assert_eq!(outline.nodes, nodes, "{}: node count", example.file);
+        assert_eq!(outline.nodes, example.bt().len(), "{}: BT.CPP counts policyc's nodes", example.file);
+    }
+    // The paper's baseline: 14 nodes.
+    let fetch = examples.iter().find(|e| e.file == "fetch.pol").expect("examples/fetch.pol");
+    assert_eq!(check(&fetch.xml()).expect("fetch loads").nodes, 14);
+}
+
+/// A small valid file to break in the tests below.
+const VALID: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<root BTCPP_format="4" main_tree_to_execute="Fetch">
+    <BehaviorTree ID="Fetch">
+        <ReactiveFallback>
+            <RobotAt target="cube"/>
+            <MoveTo target="cube"/>
+        </ReactiveFallback>
+    </BehaviorTree>
+    <TreeNodesModel>
+        <Action ID="MoveTo">
+            <input_port name="target" type="std::string"/>
+        </Action>
+        <Condition ID="RobotAt">
+            <input_port name="target" type="std::string"/>
+        </Condition>
+    </TreeNodesModel>
+</root>
+"#;
+
+#[test]
+fn the_valid_sample_loads() {
+    if skip_without_btcpp("the_valid_sample_loads") {
+        return;
+    }
+    let outline = check(VALID).expect("the sample loads");
+    assert_eq!(outline.text, "ReactiveFallback\n    RobotAt target=cube\n    MoveTo target=cube\n");
+    assert_eq!(outline.nodes, 3);
+}
+
+#[test]
+fn malformed_or_inconsistent_xml_is_an_error() {
+    if skip_without_btcpp("malformed_or_inconsistent_xml_is_an_error") {
+        return;
+    }
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("empty text", String::new(), "does not parse"),
+        ("truncated", VALID[..VALID.len() / 2].to_string(), "does not parse"),
+        ("not XML", "ReactiveFallback { MoveTo(cube) }".to_string(), "does not parse"),
+        ("another root", VALID.replace("<root ", "<tree ").replace("</root>", "</tree>"), "not <root>"),
+        ("no model", cut(VALID, "    <TreeNodesModel>", "    </TreeNodesModel>\n"), "no <TreeNodesModel>"),
+        ("a node the model lacks", VALID.replace("<MoveTo target=\"cube\"/>", "<Pick o=\"cube\"/>"), "Pick"),
+        ("an attribute that is not a port", VALID.replace("<RobotAt target=", "<RobotAt place="), "place"),
+        (
+            "a port type that is not a string",
+            VALID.replace("type=\"std::string\"/>\n        </Action>", "type=\"int\"/>\n        </Action>"),
+            "not std::string",
+        ),
+        ("a model node without ID", VALID.replace("<Action ID=\"MoveTo\">", "<Action>"), "no ID"),
+        (
+            "a model entry that is not Action or Condition",
+            VALID
+                .replace("<Action ID=\"MoveTo\">", "<Decorator ID=\"MoveTo\">")
+                .replace("</Action>", "</Decorator>"),
+            "only Action and Condition",
+        ),
+        (
+            "an ID declared twice",
+            VALID.replace("<Condition ID=\"RobotAt\">", "<Condition ID=\"MoveTo\">"),
+            "twice",
+        ),
+        (
+            "a built-in ID redeclared",
+            VALID.replace("<Condition ID=\"RobotAt\">", "<Condition ID=\"Sequence\">"),
+            "Sequence",
+        ),
+        (
+            "a missing main tree",
+            VALID.replace("main_tree_to_execute=\"Fetch\"", "main_tree_to_execute=\"Deliver\""),
+            "Deliver",
+        ),
+        (
+            "a composite without children",
+            VALID.replace("<RobotAt target=\"cube\"/>\n            <MoveTo target=\"cube\"/>\n", ""),
+            "ReactiveFallback",
+        ),
+    ];
+    for (what, xml, needle) in cases {
+        match check(&xml) {
+            Ok(outline) => panic!("{what}: BT.CPP accepted it:\n{}", outline.text),
+            Err(error) => {
+                assert!(error.contains(needle), "{what}: the error does not mention {needle:?}: {error}")
+            }
+        }
+    }
+}
+
+/// `text` without the part from `from` to the end of `to`.
+fn cut(text: &str, from: &str, to: &str) -> String {
+    let start = text.find(from).expect("from");
+    let end = text[start..].find(to).expect("to") + start + to.len();
+    format!("{}{}", &text[..start], &text[end..])
+}
