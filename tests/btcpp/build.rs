@@ -44,15 +44,15 @@ fn main() {
     println!("cargo::rerun-if-changed=loader.cpp");
     let manifest = PathBuf::from(env::var("CARGO_MANIFEST_DIR").expect("Cargo sets CARGO_MANIFEST_DIR"));
     let third_party = manifest.join("../../third_party");
+    let third_party = third_party.canonicalize().unwrap_or(third_party);
     // The folder, not the file: a directory is scanned, so adding the archive later reruns this.
     println!("cargo::rerun-if-changed={}", third_party.display());
     let archive = third_party.join(format!("BehaviorTree.CPP-{VERSION}.tar.gz"));
-    let archive_text = archive.canonicalize().unwrap_or_else(|_| archive.clone());
-    println!("cargo::rustc-env=POLICYC_BTCPP_ARCHIVE={}", archive_text.display());
+    println!("cargo::rustc-env=POLICYC_BTCPP_ARCHIVE={}", archive.display());
     if !archive.is_file() {
         println!(
             "cargo::warning=BehaviorTree.CPP archive missing at {}: the policyc-btcpp tests will be SKIPPED",
-            archive_text.display()
+            archive.display()
         );
         println!("cargo::rustc-cfg=btcpp_missing");
         return;
