@@ -356,10 +356,6 @@ PolicycBtcppTree* policyc_btcpp_load(const char* xml, size_t length,
     const std::string text(xml, length);
     for(const auto& node : readModel(text))
     {
-      if(!loaded->declared.emplace(node->id, node).second)
-      {
-        throw std::runtime_error("<TreeNodesModel> declares " + node->id + " twice");
-      }
       BT::PortsList ports;
       for(const auto& port : node->ports)
       {
@@ -382,7 +378,12 @@ PolicycBtcppTree* policyc_btcpp_load(const char* xml, size_t length,
           return std::make_unique<RustAction>(name, config, table, node);
         };
       }
+      // BT.CPP refuses an ID it already has (a built-in, or one declared twice) itself.
       loaded->factory.registerBuilder(manifest, builder);
+      if(!loaded->declared.emplace(node->id, node).second)
+      {
+        throw std::runtime_error("<TreeNodesModel> declares " + node->id + " twice");
+      }
     }
     loaded->tree = std::make_unique<BT::Tree>(loaded->factory.createTreeFromText(text));
     for(const auto& subtree : loaded->tree->subtrees)

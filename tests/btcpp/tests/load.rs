@@ -1,5 +1,6 @@
 //! Every example's btcpp XML loads in the real BehaviorTree.CPP 4.10 and BT.CPP builds exactly
-//! policyc's tree from it (same kinds, IDs and port values, same node count); malformed XML
+//! policyc's tree from it (same kinds, IDs and port values, same node count), and so does
+//! every tree of the UI suite that compiles; malformed XML
 //! and XML that does not match its `<TreeNodesModel>` are errors, never aborts.
 
 mod common;
@@ -25,6 +26,48 @@ fn every_example_loads_as_policyc_built_it() {
     // The paper's baseline: 14 nodes.
     let fetch = examples.iter().find(|e| e.file == "fetch.pol").expect("examples/fetch.pol");
     assert_eq!(check(&fetch.xml()).expect("fetch loads").nodes, 14);
+}
+
+#[test]
+fn every_suite_file_that_compiles_loads_as_policyc_built_it() {
+    if skip_without_btcpp("every_suite_file_that_compiles_loads_as_policyc_built_it") {
+        return;
+    }
+    // tests/suite holds the odd shapes (side effects, unreached achievers, several tasks...).
+    let mut files = Vec::new();
+    collect_pol_files(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../suite"), &mut files);
+    files.sort();
+    let mut loaded = 0;
+    for path in &files {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+        let options = policyc_sema::Options { allow_chattering: true };
+        let analysis = policyc_sema::analyze("suite.pol", &text, &policyc_sema::Stdlib, options);
+        if analysis.has_errors() {
+            continue;
+        }
+        let bts: Vec<&policyc_ir::bt::Bt> = analysis.bts.iter().flatten().collect();
+        for bt in &bts {
+            let xml = policyc_ir::emit::bt::btcpp(&analysis.model, &bts, &bt.task);
+            let outline = check(&xml).unwrap_or_else(|err| {
+                panic!("{} ({}): BT.CPP refused the XML: {err}\n{xml}", path.display(), bt.task)
+            });
+            let (nodes, text) = expected_outline(&analysis.model, bt);
+            assert_eq!((outline.nodes, outline.text), (nodes, text), "{} ({})", path.display(), bt.task);
+            loaded += 1;
+        }
+    }
+    assert!(loaded >= 20, "only {loaded} trees of tests/suite compiled");
+}
+
+fn collect_pol_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap_or_else(|err| panic!("{}: {err}", dir.display())) {
+        let path = entry.unwrap_or_else(|err| panic!("{}: {err}", dir.display())).path();
+        if path.is_dir() {
+            collect_pol_files(&path, out);
+        } else if path.extension().is_some_and(|ext| ext == "pol") {
+            out.push(path);
+        }
+    }
 }
 
 /// A small valid file to break in the tests below.
@@ -86,12 +129,12 @@ fn malformed_or_inconsistent_xml_is_an_error() {
         (
             "an ID declared twice",
             VALID.replace("<Condition ID=\"RobotAt\">", "<Condition ID=\"MoveTo\">"),
-            "twice",
+            "ID [MoveTo] already registered",
         ),
         (
             "a built-in ID redeclared",
             VALID.replace("<Condition ID=\"RobotAt\">", "<Condition ID=\"Sequence\">"),
-            "Sequence",
+            "ID [Sequence] already registered",
         ),
         (
             "a missing main tree",
