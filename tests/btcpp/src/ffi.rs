@@ -1,4 +1,4 @@
-//! The `extern "C"` surface of `loader.cpp` and the one place of the workspace with `unsafe`
+//! The `extern "C"` surface of `loader.cpp` and the one module of this crate with `unsafe`
 //! code (the workspace denies it; this module allows it): raw declarations, the trampolines the
 //! C++ nodes call back into, and a [`Handle`] that owns one loaded tree.
 //!
