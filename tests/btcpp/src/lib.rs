@@ -77,8 +77,10 @@ pub fn skip_without_btcpp(test: &str) -> bool {
     if std::env::var_os("CI").is_some() {
         panic!("{message}, and CI is set: failing instead");
     }
-    println!("{message}");
-    eprintln!("{message}");
+    // Straight to the process's stderr: the test harness captures `println!` and `eprintln!`
+    // of a passing test, and this line must be seen.
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr().lock(), "{message}");
     true
 }
 
