@@ -195,6 +195,7 @@ fn verify_bound(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
