@@ -108,7 +108,45 @@ pub fn expected_outline(model: &Model, bt: &Bt) -> (usize, String) {
             }
             NodeKind::Action(action) => {
                 let skill = model.skill(action.skill);
-                text.push_str(&leaf_line(&indent, &skill.name, &skill.params, &action.args, model));
+                let leaf = |indent: &str| leaf_line(indent, &skill.name, &skill.params, &action.args, model);
+                if skill.decorators.is_plain() {
+                    text.push_str(&leaf(&indent));
+                } else {
+                    // README "Retry, backoff, timeout": RetryUntilSuccessful > [Fallback >]
+                    // Timeout > the action [, ForceFailure > Delay > AlwaysSuccess].
+                    let d = skill.decorators;
+                    let mut level = depth;
+                    let at = |level: usize| "    ".repeat(level);
+                    let backoff = d.retry.is_some() && d.backoff_ms > 0;
+                    if let Some(retry) = d.retry {
+                        text.push_str(&format!(
+                            "{}RetryUntilSuccessful num_attempts={}\n",
+                            at(level),
+                            retry + 1
+                        ));
+                        nodes += 1;
+                        level += 1;
+                    }
+                    let fallback_level = level;
+                    if backoff {
+                        text.push_str(&format!("{}Fallback\n", at(level)));
+                        nodes += 1;
+                        level += 1;
+                    }
+                    if let Some(timeout) = d.timeout_ms {
+                        text.push_str(&format!("{}Timeout msec={timeout}\n", at(level)));
+                        nodes += 1;
+                        level += 1;
+                    }
+                    text.push_str(&leaf(&at(level)));
+                    if backoff {
+                        let l = fallback_level + 1;
+                        text.push_str(&format!("{}ForceFailure\n", at(l)));
+                        text.push_str(&format!("{}Delay delay_msec={}\n", at(l + 1), d.backoff_ms));
+                        text.push_str(&format!("{}AlwaysSuccess\n", at(l + 2)));
+                        nodes += 3;
+                    }
+                }
             }
         }
         for &child in node.children.iter().rev() {
