@@ -42,9 +42,39 @@ impl Graph {
             };
             graph.add_node(label, name);
         }
+        // A skill's `retry`/`timeout` are decorator nodes between the action and its parent
+        // (README "Retry, backoff, timeout"), after the BT's nodes: `entry` is where an edge
+        // into each BT node lands.
+        let mut entry: Vec<usize> = (0..bt.len()).collect();
+        for (index, node) in bt.nodes.iter().enumerate() {
+            let NodeKind::Action(action) = &node.kind else { continue };
+            let Some(skill) = model.skills.get(action.skill.index()) else { continue };
+            let d = skill.decorators;
+            let mut layers = Vec::new();
+            if let Some(retry) = d.retry {
+                let backoff = if d.backoff_ms > 0 {
+                    format!(", backoff {}", crate::model::format_duration_ms(d.backoff_ms))
+                } else {
+                    String::new()
+                };
+                layers.push(format!("Retry({retry}{backoff})"));
+            }
+            if let Some(timeout) = d.timeout_ms {
+                layers.push(format!("Timeout({})", crate::model::format_duration_ms(timeout)));
+            }
+            let action_name = graph.nodes[index].name.clone();
+            let mut below = index;
+            for label in layers.iter().rev() {
+                let kind = label.split('(').next().unwrap_or("Decorator");
+                let id = graph.add_node(label.clone(), format!("{kind}#{action_name}"));
+                graph.add_edge(id, below, "");
+                below = id;
+            }
+            entry[index] = below;
+        }
         for (index, node) in bt.nodes.iter().enumerate() {
             for child in &node.children {
-                graph.add_edge(index, child.index(), "");
+                graph.add_edge(index, entry[child.index()], "");
             }
         }
         graph
@@ -202,10 +232,12 @@ impl<'m> FsmLabels<'m> {
             StateKind::Connected { .. } => 2,
             StateKind::Selector => 3,
             StateKind::Success => 4,
+            StateKind::Failure => 5,
         };
         let key = match kind.action() {
             Some(action) => self.keys.action(action),
             None if matches!(kind, StateKind::Selector) => self.keys.word(Word::SelectorLabel),
+            None if matches!(kind, StateKind::Failure) => self.keys.word(Word::FailureLabel),
             None => self.keys.word(Word::SuccessLabel),
         }
         .tagged(tag);

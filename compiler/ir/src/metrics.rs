@@ -6,12 +6,21 @@
 //! * cyclomatic complexity: BT 1 (a tree), FSM E − N + 2 (one sink);
 //! * graphical elements: N + E; active elements: BT N (only nodes are edited), FSM N + E;
 //! * effort: the unlabeled GED from the sequential FSM to the fault-tolerant FSM.
+//!
+//! Decorators (`retry`/`timeout` on a skill, README "Retry, backoff, timeout") count where a
+//! designer would draw them: in the BT each `Retry` and each `Timeout` node is one node and one
+//! edge (backoff is part of Retry); in the HFSM each is a decorator container, one vertex with
+//! three edges for its child's outcomes (Retry one more, back into its child). In the FSMs the
+//! attempt counter and the timers are data of the step's state, not states or transitions:
+//! only the FAILURE state and SELECTOR's edge to it (present when a skill has `retry`) count.
+//! A policy without decorators measures exactly as before.
 
 use serde::Serialize;
 
 use crate::bt::Bt;
+use crate::diff::fsm_ged_with_keys;
 use crate::fsm::{Fsm, StateId};
-use crate::ged::{edit_script, fsm_ged_with_keys, ged, GedBounds, GedOptions, Graph};
+use crate::ged::{GedOptions, Graph};
 use crate::hfsm::Hfsm;
 use crate::lower::names::{NameClasses, NameKeys};
 use crate::lower::{
@@ -131,6 +140,39 @@ pub struct CompiledTargets {
     pub hfsm: Hfsm,
     /// The model's name classes, computed once for every lowering and the effort's GED.
     classes: NameClasses,
+    /// Decorator nodes of the BT's actions: (Retry nodes, Timeout nodes).
+    decorators: (u64, u64),
+}
+
+/// How many Retry and Timeout decorator nodes the BT's action nodes have.
+pub fn decorator_nodes(bt: &Bt, model: &Model) -> (u64, u64) {
+    let mut counts = (0, 0);
+    for node in &bt.nodes {
+        if let crate::bt::NodeKind::Action(action) = &node.kind {
+            let Some(skill) = model.skills.get(action.skill.index()) else { continue };
+            counts.0 += u64::from(skill.decorators.retry.is_some());
+            counts.1 += u64::from(skill.decorators.timeout_ms.is_some());
+        }
+    }
+    counts
+}
+
+/// [`bt_metrics`] with the decorator nodes of `model`'s skills counted.
+pub fn bt_metrics_with(bt: &Bt, model: &Model) -> Metrics {
+    with_bt_decorators(bt_metrics(bt), decorator_nodes(bt, model))
+}
+
+fn with_bt_decorators(metrics: Metrics, (retry, timeout): (u64, u64)) -> Metrics {
+    Metrics::of_tree(metrics.nodes + retry + timeout, metrics.edges + retry + timeout)
+}
+
+/// [`hfsm_metrics`] with the decorator containers of `model`'s skills counted.
+pub fn hfsm_metrics_with(hfsm: &Hfsm, bt: &Bt, model: &Model) -> Metrics {
+    with_hfsm_decorators(hfsm_metrics(hfsm), decorator_nodes(bt, model))
+}
+
+fn with_hfsm_decorators(metrics: Metrics, (retry, timeout): (u64, u64)) -> Metrics {
+    Metrics::of_state_graph(metrics.nodes + retry + timeout, metrics.edges + 4 * retry + 3 * timeout)
 }
 
 impl CompiledTargets {
@@ -144,6 +186,7 @@ impl CompiledTargets {
             seq_fsm: lower_seq_fsm_with_keys(bt, model, plan, keys()),
             hfsm: lower_hfsm(bt, model),
             classes,
+            decorators: decorator_nodes(bt, model),
         }
     }
 }
@@ -185,10 +228,10 @@ pub fn task_metrics_of(bt: &Bt, targets: &CompiledTargets) -> TaskMetrics {
     let keys = NameKeys::with_classes(&targets.classes);
     let effort = fsm_ged_with_keys(&targets.seq_fsm, &targets.fsm, keys, GedOptions::unlabeled());
     TaskMetrics {
-        bt: bt_metrics(bt),
+        bt: with_bt_decorators(bt_metrics(bt), targets.decorators),
         fsm: fsm_metrics(&targets.fsm),
         seq_fsm: fsm_metrics(&targets.seq_fsm),
-        hfsm: hfsm_metrics(&targets.hfsm),
+        hfsm: with_hfsm_decorators(hfsm_metrics(&targets.hfsm), targets.decorators),
         effort: effort.bounds.ged,
         effort_exact: effort.bounds.exact,
     }
@@ -206,35 +249,5 @@ pub fn target_graph(target: Target, bt: &Bt, model: &Model) -> Graph {
         Target::Fsm => Graph::of_fsm(&lower_fsm(bt, model), model),
         Target::SeqFsm => Graph::of_fsm(&lower_seq_fsm(bt, model), model),
         Target::Hfsm => Graph::of_hfsm(&lower_hfsm(bt, model), model),
-    }
-}
-
-/// `policyc diff` JSON: `{"target":"fsm","unlabeled":{"ged":5,"exact":true,"lower":5,"upper":5},
-/// "labeled":{…},"edit_script":["add node Step Dock", …]}`. The edit script comes from the
-/// labeled GED's mapping (it is what a reader wants: which named states changed).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-pub struct DiffReport {
-    pub target: Target,
-    pub unlabeled: GedBounds,
-    pub labeled: GedBounds,
-    pub edit_script: Vec<String>,
-}
-
-/// Compare two compiled structures (typically two files' BTs) on one target.
-pub fn diff(old: (&Bt, &Model), new: (&Bt, &Model), target: Target, budget: u64) -> DiffReport {
-    let g1 = target_graph(target, old.0, old.1);
-    let g2 = target_graph(target, new.0, new.1);
-    diff_graphs(&g1, &g2, target, budget)
-}
-
-/// [`diff`] on graphs already built.
-pub fn diff_graphs(g1: &Graph, g2: &Graph, target: Target, budget: u64) -> DiffReport {
-    let unlabeled = ged(g1, g2, GedOptions { labeled: false, budget });
-    let labeled = ged(g1, g2, GedOptions { labeled: true, budget });
-    DiffReport {
-        target,
-        unlabeled: unlabeled.bounds,
-        labeled: labeled.bounds,
-        edit_script: edit_script(g1, g2, &labeled.mapping, true),
     }
 }

@@ -16,7 +16,7 @@ fn verify_passes_on_the_development_steps() {
         let report = verify(&case.bt, &case.model, VerifyOptions::default());
         assert_eq!(report.counterexample, None, "{step:?}");
         assert!(report.exhaustive);
-        assert_eq!(report.valuations, 1 << report.conditions);
+        assert_eq!(report.valuations, 1 << (report.conditions + report.give_ups));
     }
     let baseline = fetch_case(Step::Baseline);
     let report = verify(&baseline.bt, &baseline.model, VerifyOptions::default());
@@ -45,7 +45,7 @@ fn a_corrupted_selector_guard_is_caught() {
         .expect("select transition");
     transition.trigger = Trigger::Guard { guard: weakened, role: GuardRole::Select };
 
-    let report = verify_targets(&case.bt, &fsm, &hfsm, VerifyOptions::default());
+    let report = verify_targets(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default());
     let counterexample = report.counterexample.expect("the corrupted guard must be caught");
     assert_eq!(counterexample.target, Checked::Fsm);
     // RobotAt(cube) true, InHand false, ObjectAt false: the BT picks, the FSM moves.
@@ -70,7 +70,7 @@ fn a_corrupted_hfsm_wire_is_caught() {
             wire.target = WireTarget::Child(1);
         }
     }
-    let report = verify_targets(&case.bt, &fsm, &hfsm, VerifyOptions::default());
+    let report = verify_targets(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default());
     let counterexample = report.counterexample.expect("caught");
     assert_eq!(counterexample.target, Checked::Hfsm);
     assert_eq!(counterexample.bt, Decision::Success);

@@ -48,9 +48,8 @@ use graph::{mapping_cost_prepared, Interner};
 pub use script::{edit_script, Edit, EditScript, Renamed};
 use search::{local_search, structural_mapping, Search};
 
-// Kept here for callers that name them through `ged`.
+// Kept here for callers that name it through `ged`.
 pub use crate::diff::fsm_ged;
-pub(crate) use crate::diff::fsm_ged_with_keys;
 
 /// Lower and upper bound of one GED computation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
