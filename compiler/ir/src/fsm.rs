@@ -438,27 +438,27 @@ impl Guards {
     /// Every ground condition a guard reads, in order.
     pub fn atoms(&self, id: GuardId) -> BTreeSet<GroundAtom> {
         let mut out = BTreeSet::new();
-        let mut seen: BTreeSet<GuardId> = BTreeSet::new();
-        let mut stack = vec![id];
-        while let Some(current) = stack.pop() {
-            if !seen.insert(current) {
-                continue;
+        self.visit_leaves(id, |formula| {
+            if let Formula::Atom(atom) = formula {
+                out.insert(atom.clone());
             }
-            match self.formula(current) {
-                Formula::Const(_) | Formula::GaveUp(_) => {}
-                Formula::Atom(atom) => {
-                    out.insert(atom.clone());
-                }
-                Formula::Not(inner) => stack.push(*inner),
-                Formula::And(children) | Formula::Or(children) => stack.extend(children),
-            }
-        }
+        });
         out
     }
 
     /// Every skill whose giving up a guard reads, in order (empty without `retry`).
     pub fn give_ups(&self, id: GuardId) -> BTreeSet<GroundAction> {
         let mut out = BTreeSet::new();
+        self.visit_leaves(id, |formula| {
+            if let Formula::GaveUp(action) = formula {
+                out.insert(action.clone());
+            }
+        });
+        out
+    }
+
+    /// Call `visit` once on every leaf formula (constant, atom, give-up) `id` uses.
+    fn visit_leaves<'g>(&'g self, id: GuardId, mut visit: impl FnMut(&'g Formula)) {
         let mut seen: BTreeSet<GuardId> = BTreeSet::new();
         let mut stack = vec![id];
         while let Some(current) = stack.pop() {
@@ -466,15 +466,11 @@ impl Guards {
                 continue;
             }
             match self.formula(current) {
-                Formula::Const(_) | Formula::Atom(_) => {}
-                Formula::GaveUp(action) => {
-                    out.insert(action.clone());
-                }
                 Formula::Not(inner) => stack.push(*inner),
                 Formula::And(children) | Formula::Or(children) => stack.extend(children),
+                leaf => visit(leaf),
             }
         }
-        out
     }
 
     /// The guard as text, conjunctions and disjunctions flattened:

@@ -134,16 +134,8 @@ impl<'a> Printer<'a> {
             _ if token.starts_item() && !self.in_body => {
                 Place::LineStart { indent: 0, comment_indent: 0, blank_line_allowed: true }
             }
-            Token::Pre
-            | Token::Post
-            | Token::Del
-            | Token::Cost
-            | Token::Retry
-            | Token::Backoff
-            | Token::Timeout
-            | Token::Goal
-            | Token::Always
-                if self.in_body =>
+            _ if self.in_body
+                && (token.starts_skill_clause() || matches!(token, Token::Goal | Token::Always)) =>
             {
                 Place::LineStart { indent: INDENT, comment_indent: INDENT, blank_line_allowed: true }
             }

@@ -128,6 +128,21 @@ impl Token {
         )
     }
 
+    /// Keywords that start a clause of a skill body (`pre`, …, `timeout`): the parser resumes
+    /// at them inside a body and the formatter starts a line with them.
+    pub fn starts_skill_clause(self) -> bool {
+        matches!(
+            self,
+            Token::Pre
+                | Token::Post
+                | Token::Del
+                | Token::Cost
+                | Token::Retry
+                | Token::Backoff
+                | Token::Timeout
+        )
+    }
+
     /// How the token is named in a diagnostic ("expected `:`, found identifier").
     pub fn describe(self) -> &'static str {
         match self {

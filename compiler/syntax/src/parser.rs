@@ -336,18 +336,7 @@ where
     let skill_decl = just(Token::Skill)
         .ignore_then(ident.clone())
         .then(optional_after(Token::LParen, params))
-        .then(braced_body(clause_parser(text), |token| {
-            matches!(
-                token,
-                Token::Pre
-                    | Token::Post
-                    | Token::Del
-                    | Token::Cost
-                    | Token::Retry
-                    | Token::Backoff
-                    | Token::Timeout
-            )
-        }))
+        .then(braced_body(clause_parser(text), |token| token.starts_skill_clause()))
         .map_with(|((name, params), clauses), e| {
             Item::Skill(SkillDecl { name, params: params.unwrap_or_default(), clauses, span: e.span() })
         });
