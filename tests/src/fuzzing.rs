@@ -9,10 +9,10 @@
 
 use std::collections::BTreeMap;
 
+use policyc_ir::analysis::ged::{brute_force_ged, ged, EditScript, GedOptions, Graph};
+use policyc_ir::analysis::verify::VerifyOptions;
 use policyc_ir::fsm::{Fsm, PlanEnd};
-use policyc_ir::ged::{brute_force_ged, ged, EditScript, GedOptions, Graph};
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-use policyc_ir::verify::{verify, VerifyOptions};
 use policyc_runtime::{run, MemoryTrace, Policy, RunConfig, Scenario, SymbolicWorld, TraceEvent};
 use policyc_sema::{analyze, Options, Stdlib};
 use policyc_syntax::format::format_source;
@@ -160,14 +160,15 @@ pub fn check_compile_all(data: &[u8]) {
         let fsm = lower_fsm(bt, model);
         let seq = lower_seq_fsm(bt, model);
         let hfsm = lower_hfsm(bt, model);
-        let _ = policyc_ir::metrics::task_metrics(bt, model);
+        let _ = policyc_ir::analysis::metrics::task_metrics(bt, model);
         for machine in [&fsm, &seq] {
             let _ = policyc_ir::emit::fsm::fsm_text(machine, model);
             let _ = policyc_ir::emit::fsm::fsm_dot(machine, model);
             let _ = policyc_ir::emit::fsm::fsm_json(machine, model);
             let _ = policyc_ir::emit::fsm::fsm_scxml(machine, model);
         }
-        let report = verify(bt, model, VerifyOptions::default());
+        let report = policyc_runtime::verify(policyc_ir::Compiled::new(model, bt), VerifyOptions::default())
+            .expect("binds");
         if let Some(counterexample) = &report.counterexample {
             panic!("verify: {}\n{text}", counterexample.describe(bt, model));
         }
@@ -260,7 +261,7 @@ pub fn check_ged(data: &[u8]) {
             assert_eq!(bounds.ged, exact, "labeled={labeled}\n{g1:?}\n{g2:?}");
         }
         assert_eq!(
-            policyc_ir::ged::mapping_cost(&g1, &g2, &result.mapping, labeled),
+            policyc_ir::analysis::ged::mapping_cost(&g1, &g2, &result.mapping, labeled),
             bounds.upper,
             "the mapping does not cost the upper bound"
         );

@@ -17,10 +17,10 @@
 
 use std::path::PathBuf;
 
+use policyc_ir::analysis::metrics::task_metrics;
+use policyc_ir::analysis::verify::VerifyOptions;
 use policyc_ir::emit;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-use policyc_ir::metrics::task_metrics;
-use policyc_ir::verify::{verify, VerifyOptions};
 use policyc_runtime::{run, NoTrace, Policy, RunConfig, RunSummary, Scenario, SymbolicWorld};
 use policyc_sema::{analyze, Analysis, Options, Stdlib};
 
@@ -120,7 +120,8 @@ fn check_file(path: &PathBuf) -> Result<usize, String> {
     let mut problems = Vec::new();
     let mut snapshot = String::new();
     for bt in analysis.bts.iter().flatten() {
-        let report = verify(bt, model, VerifyOptions::default());
+        let report = policyc_runtime::verify(policyc_ir::Compiled::new(model, bt), VerifyOptions::default())
+            .expect("binds");
         if let Some(counterexample) = report.counterexample {
             problems.push(format!("verify: {}", counterexample.describe(bt, model)));
         }

@@ -3,14 +3,15 @@
 //! between the paper's development steps, and every emitter.
 #![allow(clippy::unwrap_used)]
 
+use policyc_ir::analysis::diff::diff;
+use policyc_ir::analysis::ged::GedOptions;
+use policyc_ir::analysis::metrics::task_metrics;
+use policyc_ir::analysis::verify::VerifyOptions;
 use policyc_ir::bt::Bt;
-use policyc_ir::diff::diff;
 use policyc_ir::emit::fsm as emit;
-use policyc_ir::ged::GedOptions;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-use policyc_ir::metrics::{task_metrics, Target};
 use policyc_ir::model::Model;
-use policyc_ir::verify::{verify, VerifyOptions};
+use policyc_ir::{Compiled, Target};
 use policyc_sema::Options;
 use policyc_tests::{analyze_example, example_names};
 
@@ -101,7 +102,9 @@ fn metrics_json_of_the_baseline() {
 fn verify_passes_on_every_example() {
     for &(name, _, _) in EXAMPLES {
         let (bt, model) = compile(name);
-        let report = verify(&bt, &model, VerifyOptions::default());
+        let report =
+            policyc_runtime::verify(policyc_ir::Compiled::new(&model, &bt), VerifyOptions::default())
+                .expect("binds");
         if let Some(counterexample) = &report.counterexample {
             panic!("{name}: {}", counterexample.describe(&bt, &model));
         }
@@ -137,7 +140,12 @@ fn diff_between_development_steps() {
     for (old, new, target, expected) in steps {
         let (bt1, model1) = compile(old);
         let (bt2, model2) = compile(new);
-        let report = diff((&bt1, &model1), (&bt2, &model2), target, GedOptions::DEFAULT_BUDGET);
+        let report = diff(
+            Compiled::new(&model1, &bt1),
+            Compiled::new(&model2, &bt2),
+            target,
+            GedOptions::DEFAULT_BUDGET,
+        );
         assert!(report.unlabeled.bounds.exact, "{old} -> {new} {target:?}: {:?}", report.unlabeled);
         assert_eq!(report.unlabeled.bounds.ged, expected, "{old} -> {new} {target:?}");
         assert!(report.labeled.bounds.ged >= report.unlabeled.bounds.ged);
@@ -167,7 +175,12 @@ fn readme_diff_table() {
         let (bt1, model1) = compile(&format!("{old}.pol"));
         let (bt2, model2) = compile(&format!("{new}.pol"));
         for (target, (unlabeled, labeled)) in Target::ALL.into_iter().zip(cells) {
-            let report = diff((&bt1, &model1), (&bt2, &model2), target, GedOptions::DEFAULT_BUDGET);
+            let report = diff(
+                Compiled::new(&model1, &bt1),
+                Compiled::new(&model2, &bt2),
+                target,
+                GedOptions::DEFAULT_BUDGET,
+            );
             let what = format!("{old} -> {new} {target:?}");
             assert!(report.unlabeled.bounds.exact && report.unlabeled.unproved.is_none(), "{what}");
             assert!(report.labeled.bounds.exact && report.labeled.unproved.is_none(), "{what}");
@@ -181,8 +194,8 @@ fn readme_diff_table() {
                 assert!(script.distances.contains(&script.follows), "{what}");
                 for distance in &script.distances {
                     let ged = match distance {
-                        policyc_ir::diff::GedKind::Unlabeled => unlabeled,
-                        policyc_ir::diff::GedKind::Labeled => labeled,
+                        policyc_ir::analysis::diff::GedKind::Unlabeled => unlabeled,
+                        policyc_ir::analysis::diff::GedKind::Labeled => labeled,
                     };
                     assert_eq!(script.edits.len() as u64, ged, "{what}: {:?}", script.edits);
                 }
@@ -195,7 +208,12 @@ fn readme_diff_table() {
 fn diff_json_shape() {
     let (bt1, model1) = compile("recharge.pol");
     let (bt2, model2) = compile("recharge_dock.pol");
-    let report = diff((&bt1, &model1), (&bt2, &model2), Target::Fsm, GedOptions::DEFAULT_BUDGET);
+    let report = diff(
+        Compiled::new(&model1, &bt1),
+        Compiled::new(&model2, &bt2),
+        Target::Fsm,
+        GedOptions::DEFAULT_BUDGET,
+    );
     let json = serde_json::to_value(&report).unwrap();
     assert_eq!(json["target"], "fsm");
     assert_eq!(json["unlabeled"], serde_json::json!({"ged": 6, "exact": true, "lower": 6, "upper": 6}));

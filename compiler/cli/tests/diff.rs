@@ -7,8 +7,8 @@
 
 mod common;
 use common::{fresh_dir, policyc, root, stderr, stdout};
-use policyc_ir::ged::Graph;
-use policyc_ir::metrics::{target_graph, Target};
+use policyc_ir::analysis::ged::Graph;
+use policyc_ir::Target;
 use policyc_sema::{analyze, Options, Stdlib};
 use std::collections::BTreeMap;
 
@@ -30,8 +30,7 @@ const TARGETS: [(&str, Target); 4] =
 fn graph(name: &str, target: Target) -> Graph {
     let text = std::fs::read_to_string(root().join(format!("examples/{name}.pol"))).expect("example");
     let analysis = analyze(name, &text, &Stdlib, Options::default());
-    let bt = analysis.bts.into_iter().next().flatten().expect("a BT");
-    target_graph(target, &bt, &analysis.model)
+    analysis.compiled(0).expect("a BT").graph(target)
 }
 
 /// A graph by node names: name → label, and the multiset of (source, target, label) edges.

@@ -11,10 +11,10 @@ mod common;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use policyc_ir::diff::diff_graphs;
-use policyc_ir::ged::{GedOptions, Graph};
+use policyc_ir::analysis::diff::diff_graphs;
+use policyc_ir::analysis::ged::{GedOptions, Graph};
 use policyc_ir::lower::{lower_fsm, lower_hfsm};
-use policyc_ir::metrics::Target;
+use policyc_ir::Target;
 
 fn fsm_graph(case: &common::Case) -> Graph {
     Graph::of_fsm(&lower_fsm(&case.bt, &case.model), &case.model)

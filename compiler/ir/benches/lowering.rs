@@ -8,7 +8,7 @@ mod common;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use policyc_ir::metrics::{task_metrics_of, CompiledTargets};
+use policyc_ir::analysis::metrics::{task_metrics_of, CompiledTargets};
 
 /// The `policyc` binary's allocator, so the benchmark measures what users run.
 #[global_allocator]

@@ -4,7 +4,9 @@
 mod common;
 
 use common::{fetch_case, five_cubes_case, five_cubes_per_object_case, Step};
-use policyc_ir::ged::{brute_force_ged, edit_script, ged, mapping_cost, EditScript, GedOptions, Graph};
+use policyc_ir::analysis::ged::{
+    brute_force_ged, edit_script, ged, mapping_cost, EditScript, GedOptions, Graph,
+};
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 
 /// xorshift64*: a seeded generator, so every failure can be replayed.
@@ -195,7 +197,7 @@ fn largest_hfsms_of_the_paper_are_14_and_proved() {
             let result = ged(&g1, &g2, options);
             assert_eq!(
                 result.bounds,
-                policyc_ir::ged::GedBounds { ged: 14, exact: true, lower: 14, upper: 14 },
+                policyc_ir::analysis::ged::GedBounds { ged: 14, exact: true, lower: 14, upper: 14 },
                 "{sizes:?} labeled={}",
                 options.labeled
             );
@@ -344,7 +346,7 @@ fn budget_exhaustion_reports_both_bounds() {
         assert_eq!(mapping_cost(&g1, &g2, &result.mapping, true), result.bounds.upper);
         if !result.bounds.exact {
             found_inexact = true;
-            assert_eq!(result.unproved, Some(policyc_ir::ged::Unproved::Budget { budget: 1 }));
+            assert_eq!(result.unproved, Some(policyc_ir::analysis::ged::Unproved::Budget { budget: 1 }));
             let full = ged(&g1, &g2, GedOptions { labeled: true, budget: 10_000_000 });
             assert!(full.bounds.exact);
             assert!(result.bounds.lower <= full.bounds.ged && full.bounds.ged <= result.bounds.upper);
@@ -367,7 +369,10 @@ fn local_search_finds_the_success_shift_on_large_fsms() {
     let c2 = common::many_goals_case(61, false);
     let g2 = Graph::of_fsm(&lower_fsm(&c2.bt, &c2.model), &c2.model);
     let result = ged(&g1, &g2, GedOptions::unlabeled());
-    assert_eq!(result.bounds, policyc_ir::ged::GedBounds { ged: 20, exact: true, lower: 20, upper: 20 });
+    assert_eq!(
+        result.bounds,
+        policyc_ir::analysis::ged::GedBounds { ged: 20, exact: true, lower: 20, upper: 20 }
+    );
 }
 
 #[test]

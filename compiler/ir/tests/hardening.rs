@@ -6,11 +6,16 @@
 mod common;
 
 use common::{backchain, many_always, Case, Domain};
+use policyc_ir::analysis::verify::{VerifyOptions, VerifyReport};
 use policyc_ir::emit::fsm::{fsm_json, fsm_scxml, fsm_text};
 use policyc_ir::fsm::{GuardRole, StateKind, Trigger};
 use policyc_ir::lower::lower_fsm;
 use policyc_ir::model::GoalKind;
-use policyc_ir::verify::{verify, VerifyOptions};
+
+/// `policyc verify` (on the runtime's executors).
+fn verify(bt: &policyc_ir::bt::Bt, model: &policyc_ir::model::Model, options: VerifyOptions) -> VerifyReport {
+    policyc_runtime::verify(policyc_ir::Compiled::new(model, bt), options).expect("the check's world binds")
+}
 
 /// alt_unreached.pol: `A` (pre P) and `B` (pre Q) both achieve G; no skill achieves P or Q.
 fn alt_unreached() -> Case {

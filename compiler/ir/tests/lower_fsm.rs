@@ -1,14 +1,16 @@
 //! The fault-tolerant FSM, sequential FSM and HFSM of the baseline in full, on the 14-node BT
-//! built by hand; the nominal plan; the incremental ticker against the definition.
+//! built by hand; the nominal plan; the incremental ticker against the definition of a tick,
+//! the runtime's BT executor.
 
 mod common;
 
 use common::{fetch_case, five_cubes_case, Step};
+use policyc_ir::analysis::verify::Decision;
 use policyc_ir::bt::{Bt, BtGoal, BtNode, NodeId, NodeKind};
 use policyc_ir::emit::fsm::fsm_text;
 use policyc_ir::fsm::{GuardRole, GuardSyntax, Outcome, PlanEnd, StateKind, Trigger};
 use policyc_ir::lower::simulate::{AtomTable, IncrementalTicker};
-use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm, nominal_plan, tick_memoryless};
+use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm, nominal_plan, TickResult};
 use policyc_ir::model::GoalKind;
 use policyc_syntax::Span;
 
@@ -245,29 +247,13 @@ fn hfsm_of_the_baseline_wires_like_the_bt() {
     let fallback = hfsm.container(policyc_ir::hfsm::ContainerId(0));
     assert_eq!(fallback.maybe_wire(0, Outcome::Running), None);
     assert_eq!(fallback.maybe_wire(0, Outcome::Failure), Some(Child(1)));
-    // Executing it: every valuation of the 4 conditions ticks what the BT ticks.
-    let atoms = AtomTable::of_bt(&bt);
-    for bits in 0..16u32 {
-        let holds =
-            |a: &policyc_ir::model::GroundAtom| atoms.maybe_index(a).is_some_and(|i| bits >> i & 1 == 1);
-        let expected = tick_memoryless(&bt, &mut |a| holds(a));
-        let mut ticked = None;
-        let outcome = hfsm.tick(&mut |id, c| match &c.kind {
-            policyc_ir::hfsm::ContainerKind::Condition(a) => {
-                if holds(a) {
-                    Outcome::Success
-                } else {
-                    Outcome::Failure
-                }
-            }
-            _ => {
-                ticked.get_or_insert(id.0);
-                Outcome::Running
-            }
-        });
-        assert_eq!(outcome, expected.outcome);
-        assert_eq!(ticked, expected.action.map(|n| n.0));
-    }
+    // Executing it: in every valuation of the 4 conditions, the runtime's HFSM executor ticking
+    // this structure starts what the BT executor starts (and the FSM executor too).
+    let fsm = lower_fsm(&bt, &model);
+    let report =
+        policyc_runtime::verify_executors(&bt, &model, &fsm, &hfsm, Default::default()).expect("binds");
+    assert_eq!(report.counterexample, None);
+    assert_eq!((report.valuations, report.exhaustive), (16, true));
 }
 
 #[test]
@@ -351,9 +337,19 @@ fn random_bt(rng: &mut Rng, template: &Bt) -> Bt {
     Bt { task: "Random".into(), nodes, goals: Vec::new() }
 }
 
+/// A tick's result as the runtime's [`Decision`].
+fn decision(tick: TickResult) -> Decision {
+    match (tick.outcome, tick.action) {
+        (Outcome::Running, Some(node)) => Decision::Action(node),
+        (Outcome::Success, _) => Decision::Success,
+        _ => Decision::Failure,
+    }
+}
+
 #[test]
 fn incremental_ticker_agrees_with_the_definition() {
-    let template = five_cubes_case(2, true).bt;
+    let case = five_cubes_case(2, true);
+    let template = case.bt;
     let mut rng = Rng(0xC0FFEE);
     let mut checks = 0;
     for _ in 0..200 {
@@ -362,11 +358,15 @@ fn incremental_ticker_agrees_with_the_definition() {
         if atoms.is_empty() {
             continue;
         }
+        // The definition: one tick of the runtime's BT executor (atoms in the same order).
+        let mut definition = policyc_runtime::BtDecider::new(&bt, &case.model).expect("binds");
+        assert_eq!(definition.conditions(), atoms.len());
         let mut ticker = IncrementalTicker::new(&bt, &atoms);
         let mut values: Vec<bool> = (0..atoms.len()).map(|_| rng.below(2) == 1).collect();
         for _ in 0..30 {
-            let expected = tick_memoryless(&bt, &mut |a| atoms.maybe_index(a).is_some_and(|i| values[i]));
-            assert_eq!(ticker.tick(&values), expected);
+            let tick = ticker.tick(&values);
+            assert_eq!(tick.outcome == Outcome::Running, tick.action.is_some(), "{tick:?}");
+            assert_eq!(decision(tick), definition.decide(&values));
             checks += 1;
             for _ in 0..rng.below(3) + 1 {
                 let i = rng.below(atoms.len() as u64) as usize;
@@ -398,7 +398,7 @@ fn many_goals_lower_linearly_in_size() {
 #[test]
 #[ignore = "timing probe; run with --release -- --ignored --nocapture"]
 fn lowering_timing_probe() {
-    use policyc_ir::metrics::{task_metrics_of, CompiledTargets};
+    use policyc_ir::analysis::metrics::{task_metrics_of, CompiledTargets};
     for goals in [1_000usize, 10_000, 1_000, 10_000] {
         let case = common::many_goals_case(goals, false);
         let t = std::time::Instant::now();
@@ -448,7 +448,7 @@ fn scaling_probe() {
 #[test]
 #[ignore = "timing probe; run with --release -- --ignored --nocapture"]
 fn metrics_scaling_probe() {
-    use policyc_ir::ged::{ged, GedOptions, Graph};
+    use policyc_ir::analysis::ged::{ged, GedOptions, Graph};
     for goals in [1_000usize, 4_000, 16_000] {
         let case = common::many_goals_case(goals, false);
         let fsm = lower_fsm(&case.bt, &case.model);
@@ -475,9 +475,9 @@ fn metrics_scaling_probe() {
 #[test]
 #[ignore]
 fn single_size_probe() {
-    use policyc_ir::ged::{fsm_ged, GedOptions};
+    use policyc_ir::analysis::ged::{fsm_ged, GedOptions};
+    use policyc_ir::analysis::metrics::{fsm_metrics, hfsm_metrics};
     use policyc_ir::lower::lower_fsm_with_plan;
-    use policyc_ir::metrics::{fsm_metrics, hfsm_metrics};
     let var = |name: &str| std::env::var(name).ok();
     let sizes: Vec<usize> = var("POLICYC_PROBE_GOALS")
         .map(|s| s.split(',').filter_map(|g| g.trim().parse().ok()).collect())
@@ -536,7 +536,7 @@ fn single_size_probe() {
 /// also with transitions not grouped by source.
 #[test]
 fn fsm_ged_and_counts_equal_those_of_the_fsm_graphs() {
-    use policyc_ir::ged::{fsm_ged, ged, GedOptions, Graph};
+    use policyc_ir::analysis::ged::{fsm_ged, ged, GedOptions, Graph};
     let mut cases: Vec<common::Case> =
         [Step::Baseline, Step::Tuck, Step::SafeMove, Step::Dock, Step::Recharge, Step::RechargeDock]
             .into_iter()
@@ -551,12 +551,12 @@ fn fsm_ged_and_counts_equal_those_of_the_fsm_graphs() {
         let mut shuffled = fsm.clone();
         shuffled.transitions.reverse();
         // One compilation shares name classes between its lowerings: the same targets.
-        let targets = policyc_ir::metrics::CompiledTargets::new(&case.bt, &case.model);
+        let targets = policyc_ir::analysis::metrics::CompiledTargets::new(&case.bt, &case.model);
         assert_eq!(format!("{:?}", targets.fsm), format!("{fsm:?}"), "{}", case.name);
         assert_eq!(format!("{:?}", targets.seq_fsm), format!("{seq:?}"), "{}", case.name);
         let hfsm = lower_hfsm(&case.bt, &case.model);
         assert_eq!(format!("{:?}", targets.hfsm), format!("{hfsm:?}"), "{}", case.name);
-        let metrics = policyc_ir::metrics::task_metrics_of(&case.bt, &targets);
+        let metrics = policyc_ir::analysis::metrics::task_metrics_of(&case.bt, &targets);
         let effort = ged(
             &Graph::of_fsm(&seq, &case.model),
             &Graph::of_fsm(&fsm, &case.model),
@@ -564,7 +564,7 @@ fn fsm_ged_and_counts_equal_those_of_the_fsm_graphs() {
         );
         assert_eq!((metrics.effort, metrics.effort_exact), (effort.bounds.ged, effort.bounds.exact));
         for machine in [&fsm, &seq, &shuffled] {
-            let metrics = policyc_ir::metrics::fsm_metrics(machine);
+            let metrics = policyc_ir::analysis::metrics::fsm_metrics(machine);
             assert_eq!(metrics.edges, machine.graph().edge_count() as u64, "{}", case.name);
         }
         for (a, b) in [(&seq, &fsm), (&fsm, &seq), (&fsm, &fsm), (&seq, &shuffled), (&shuffled, &fsm)] {

@@ -1,13 +1,23 @@
-//! BT ≡ FSM ≡ HFSM verification: passes on the paper's tasks, catches a corrupted SELECTOR
-//! guard and a corrupted HFSM wire, samples with a seed above the exhaustive limit.
+//! BT ≡ FSM ≡ HFSM verification (on the runtime's executors, ticking the lowered structures):
+//! passes on the paper's tasks, catches a corrupted SELECTOR guard and a corrupted HFSM wire,
+//! samples with a seed above the exhaustive limit.
 
 mod common;
 
 use common::{fetch_case, five_cubes_case, Step};
+use policyc_ir::analysis::verify::{Checked, Decision, VerifyOptions};
 use policyc_ir::fsm::{GuardRole, Trigger};
 use policyc_ir::hfsm::{Outcome, WireTarget};
 use policyc_ir::lower::{lower_fsm, lower_hfsm};
-use policyc_ir::verify::{verify, verify_targets, Checked, Decision, VerifyOptions};
+use policyc_runtime::verify_executors;
+
+fn verify(
+    bt: &policyc_ir::bt::Bt,
+    model: &policyc_ir::model::Model,
+    options: VerifyOptions,
+) -> policyc_ir::analysis::verify::VerifyReport {
+    policyc_runtime::verify(policyc_ir::Compiled::new(model, bt), options).expect("the check's world binds")
+}
 
 #[test]
 fn verify_passes_on_the_development_steps() {
@@ -45,7 +55,8 @@ fn a_corrupted_selector_guard_is_caught() {
         .expect("select transition");
     transition.trigger = Trigger::Guard { guard: weakened, role: GuardRole::Select };
 
-    let report = verify_targets(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default());
+    let report =
+        verify_executors(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default()).expect("binds");
     let counterexample = report.counterexample.expect("the corrupted guard must be caught");
     assert_eq!(counterexample.target, Checked::Fsm);
     // RobotAt(cube) true, InHand false, ObjectAt false: the BT picks, the FSM moves.
@@ -70,7 +81,8 @@ fn a_corrupted_hfsm_wire_is_caught() {
             wire.target = WireTarget::Child(1);
         }
     }
-    let report = verify_targets(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default());
+    let report =
+        verify_executors(&case.bt, &case.model, &fsm, &hfsm, VerifyOptions::default()).expect("binds");
     let counterexample = report.counterexample.expect("caught");
     assert_eq!(counterexample.target, Checked::Hfsm);
     assert_eq!(counterexample.bt, Decision::Success);

@@ -62,6 +62,14 @@ impl Analysis {
     pub fn has_errors(&self) -> bool {
         self.diagnostics.iter().any(Diagnostic::is_error)
     }
+
+    /// Task `task` (an index into `model.tasks`) ready to be lowered to any target, when it
+    /// planned without errors: the entry every command and the runtime lower from
+    /// ([`policyc_ir::Compiled::lower`]).
+    pub fn compiled(&self, task: usize) -> Option<policyc_ir::Compiled<'_>> {
+        let bt = self.bts.get(task)?.as_ref()?;
+        Some(policyc_ir::Compiled::new(&self.model, bt))
+    }
 }
 
 /// Parse, resolve, type-check and plan `text`. Never fails: problems are diagnostics.

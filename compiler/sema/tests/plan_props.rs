@@ -317,8 +317,8 @@ proptest! {
         }
         let planned = plan(&model, &model.tasks[0], Options { allow_chattering: true });
         if let Some(bt) = &planned.bt {
-            let options = policyc_ir::verify::VerifyOptions { exhaustive_bits: 12, samples: 1 << 11, seed: 7 };
-            let report = policyc_ir::verify::verify(bt, &model, options);
+            let options = policyc_ir::analysis::verify::VerifyOptions { exhaustive_bits: 12, samples: 1 << 11, seed: 7 };
+            let report = policyc_runtime::verify(policyc_ir::Compiled::new(&model, bt), options).expect("binds");
             if let Some(counterexample) = &report.counterexample {
                 prop_assert!(false, "{}", counterexample.describe(bt, &model));
             }

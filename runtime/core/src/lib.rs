@@ -82,6 +82,7 @@ use policyc_ir::bt::Bt;
 use policyc_ir::fsm::{Fsm, FsmFlavor};
 use policyc_ir::hfsm::Hfsm;
 use policyc_ir::model::{GroundAtom, Model};
+use policyc_ir::{Lowered, Target};
 
 pub use chatter::ChatterLimit;
 pub use engine::{BindingError, Declared, Mismatch, MissingImplementations, RunConfig};
@@ -91,7 +92,7 @@ pub use trace::{
     failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome,
     RunSummary, SkillCounts, TraceEvent, TraceSink,
 };
-pub use verify::verify_executors;
+pub use verify::{verify, verify_executors, BtDecider};
 
 use engine::{CancelReason, Catalog, Engine};
 use exec::bt::{BtExecutor, FlatBt};
@@ -108,14 +109,29 @@ pub enum Policy<'a> {
     Hfsm(&'a Hfsm),
 }
 
+/// The runtime's view of a lowered policy ([`policyc_ir::Compiled::lower`]).
+impl<'a> From<&'a Lowered<'a>> for Policy<'a> {
+    fn from(lowered: &'a Lowered<'a>) -> Policy<'a> {
+        match lowered {
+            Lowered::Bt(bt) => Policy::Bt(bt),
+            Lowered::Fsm(fsm) => Policy::Fsm(fsm),
+            Lowered::Hfsm(hfsm) => Policy::Hfsm(hfsm),
+        }
+    }
+}
+
 impl Policy<'_> {
     /// `bt`, `fsm`, `seq-fsm` or `hfsm`: the `--target` name.
     pub fn target_name(&self) -> &'static str {
+        self.target().name()
+    }
+
+    pub fn target(&self) -> Target {
         match self {
-            Policy::Bt(_) => "bt",
-            Policy::Fsm(fsm) if fsm.flavor == FsmFlavor::Sequential => "seq-fsm",
-            Policy::Fsm(_) => "fsm",
-            Policy::Hfsm(_) => "hfsm",
+            Policy::Bt(_) => Target::Bt,
+            Policy::Fsm(fsm) if fsm.flavor == FsmFlavor::Sequential => Target::SeqFsm,
+            Policy::Fsm(_) => Target::Fsm,
+            Policy::Hfsm(_) => Target::Hfsm,
         }
     }
 

@@ -1,16 +1,20 @@
 //! `verify` on the code that runs: for every valuation of the BT's conditions (and of which
 //! skills with `retry` gave up), a world where exactly those conditions hold and every skill
 //! stays Running, one tick of each target's real executor from its start, and the action it
-//! starts compared with the BT executor's (issue 17). `policyc_ir::verify` checks the compiler's
-//! own evaluators the same way; this checks `exec/{bt,fsm,hfsm}.rs`, which the runs use.
+//! starts compared with the BT executor's (issue 17). `policyc_ir::analysis::verify` holds the
+//! check's data and its enumeration of valuations; the decisions are the executors' own, so
+//! the compiler has no second copy of the tick semantics to keep in step.
 
 use std::collections::BTreeMap;
 
+use policyc_ir::analysis::verify::{
+    check_valuations, Checked, Decision, Leaves, VerifyOptions, VerifyReport,
+};
 use policyc_ir::bt::{Bt, NodeId};
 use policyc_ir::fsm::Fsm;
 use policyc_ir::hfsm::Hfsm;
 use policyc_ir::model::{ConditionId, EntityId, GroundAtom, Model};
-use policyc_ir::verify::{check_valuations, Checked, Decision, Leaves, VerifyOptions, VerifyReport};
+use policyc_ir::Compiled;
 
 use crate::engine::{Catalog, Engine, RunConfig};
 use crate::exec::bt::{BtExecutor, FlatBt};
@@ -192,6 +196,51 @@ fn verify_bound(
             .find(|(_, got)| *got != expected)
             .map(|(target, got)| (expected, got, target))
     })
+}
+
+/// `policyc verify` on a compiled task: lower its FSM and HFSM and check them against its BT on
+/// the runtime's executors ([`verify_executors`]).
+pub fn verify(compiled: Compiled<'_>, options: VerifyOptions) -> Result<VerifyReport, BindingError> {
+    verify_executors(compiled.bt, compiled.model, &compiled.fsm(), &compiled.hfsm(), options)
+}
+
+/// The BT executor as the definition of one memoryless tick: what it starts (or the root's
+/// status) after one tick from its start, in a world where the BT's ground conditions
+/// ([`Leaves::of_bt`]'s `atoms`, in that order) have the given values and every skill keeps
+/// running. The compiler's incremental ticker (the nominal plan's simulation) is tested
+/// against this, so the runtime holds the one BT semantics.
+pub struct BtDecider {
+    world: ValuationWorld,
+    run: Bound<BtExecutor>,
+    conditions: usize,
+}
+
+impl BtDecider {
+    pub fn new(bt: &Bt, model: &Model) -> Result<BtDecider, BindingError> {
+        let leaves = Leaves::of_bt(bt, model);
+        let world = ValuationWorld::new(model, &leaves.atoms);
+        let run = bind(model, &world, &leaves, |catalog| BtExecutor::new(FlatBt::new(bt, catalog)))?;
+        Ok(BtDecider { world, run, conditions: leaves.atoms.len() })
+    }
+
+    /// The decision with `values[i]` for the i-th condition (missing values are false) and no
+    /// skill given up.
+    pub fn decide(&mut self, values: &[bool]) -> Decision {
+        for (i, value) in self.world.values.iter_mut().enumerate() {
+            *value = values.get(i).copied().unwrap_or(false);
+        }
+        let trace = &mut NoTrace;
+        self.run.restart(&[]);
+        self.run.engine.begin_tick(&mut self.world, trace);
+        let status = self.run.executor.tick(&mut self.run.engine, &mut self.world, trace);
+        let running = self.run.engine.running().map(|r| r.node);
+        tree_decision(status, running, self.run.executor.failed_finally(status))
+    }
+
+    /// How many conditions a valuation has.
+    pub fn conditions(&self) -> usize {
+        self.conditions
+    }
 }
 
 #[cfg(test)]

@@ -9,17 +9,17 @@
 //! `k % N == I`; so shards run on several machines produce exactly the records of one big run,
 //! and `policyc report` merges them in any order.
 
-use super::{analyze_for_task, expect_bt, options};
-use crate::commands::compile::Target;
+use super::{analyze_for_task, expect_compiled, options};
 use crate::commands::run::{load_lab, load_scenario, parse_seconds, ChatterArg};
 use crate::evaluation::{parse_required_success, render, EpisodeRecord, Evaluation, RequiredSuccess};
 use crate::io::{write_atomically, write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
+use policyc_ir::{Lowered, Target};
 use policyc_runtime::{NoTrace, Policy, RunConfig};
 use policyc_sim::episode::run_episode;
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -28,7 +28,7 @@ pub struct BatchArgs {
     /// The policy file (.pol).
     file: PathBuf,
     /// Comma-separated targets.
-    #[arg(long, value_delimiter = ',', default_value = "bt,fsm,hfsm")]
+    #[arg(long, value_delimiter = ',', default_value = "bt,fsm,hfsm", value_parser = super::TargetParser)]
     targets: Vec<Target>,
     /// Comma-separated scenario names or scenario files.
     #[arg(long, value_delimiter = ',', default_value = "nominal")]
@@ -104,7 +104,7 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
             Err(code) => return Ok(code),
         };
     let model = &analysis.model;
-    let bt = expect_bt(&analysis, task)?;
+    let compiled = expect_compiled(&analysis, task)?;
     let lab = load_lab(&args.world)?;
     let scenarios: Vec<(String, policyc_sim::Scenario)> = args
         .scenarios
@@ -113,15 +113,10 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
         .collect::<Result<_, _>>()?;
 
     // Lower each target once; episodes share the structures read-only.
-    let fsm = lower_fsm(bt, model);
-    let seq_fsm = lower_seq_fsm(bt, model);
-    let hfsm = lower_hfsm(bt, model);
-    let policy_of = |target: Target| match target {
-        Target::Bt => Policy::Bt(bt),
-        Target::Fsm => Policy::Fsm(&fsm),
-        Target::SeqFsm => Policy::Fsm(&seq_fsm),
-        Target::Hfsm => Policy::Hfsm(&hfsm),
-    };
+    let lowered: BTreeMap<Target, Lowered> =
+        args.targets.iter().map(|&target| (target, compiled.lower(target))).collect();
+    // Every episode's target is one of `args.targets`, all lowered just above.
+    let policy_of = |target: Target| Policy::from(&lowered[&target]);
 
     // Check the bindings once, so a naming mistake is one clear error, not N failed episodes.
     {

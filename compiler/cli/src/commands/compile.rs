@@ -5,35 +5,9 @@ use super::{analyze_for_task, options};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
+use policyc_ir::Target;
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Target {
-    /// Reactive backchained Behavior Tree.
-    Bt,
-    /// Fault-tolerant FSM with a SELECTOR state.
-    Fsm,
-    /// Sequential FSM (the nominal plan only; not reactive).
-    SeqFsm,
-    /// Hierarchical FSM that mimics the BT.
-    Hfsm,
-}
-
-impl Target {
-    pub fn to_ir(self) -> policyc_ir::metrics::Target {
-        match self {
-            Target::Bt => policyc_ir::metrics::Target::Bt,
-            Target::Fsm => policyc_ir::metrics::Target::Fsm,
-            Target::SeqFsm => policyc_ir::metrics::Target::SeqFsm,
-            Target::Hfsm => policyc_ir::metrics::Target::Hfsm,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        self.to_ir().name()
-    }
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Emit {
@@ -53,7 +27,7 @@ pub enum Emit {
 pub struct CompileArgs {
     /// The policy file (.pol).
     file: PathBuf,
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::TargetParser)]
     target: Target,
     #[arg(long, value_enum, default_value = "text")]
     emit: Emit,

@@ -3,11 +3,11 @@
 //! edit script that turns OLD into NEW (one per distance when their mappings differ), written
 //! with OLD's node names and the renaming that takes them to NEW's.
 
-use super::{analyze_for_task, expect_bt, options, Format};
+use super::{analyze_for_task, expect_compiled, options, Format};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_ir::diff::{diff, Distance, GedKind, Script};
+use policyc_ir::analysis::diff::{diff, Distance, GedKind, Script};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -17,8 +17,8 @@ pub struct DiffArgs {
     old: PathBuf,
     /// The policy after the change (.pol).
     new: PathBuf,
-    #[arg(long, value_enum, default_value = "fsm")]
-    target: super::compile::Target,
+    #[arg(long, default_value = "fsm", value_parser = super::TargetParser)]
+    target: policyc_ir::Target,
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
     /// Search budget (node expansions) before giving up on a proof and printing both bounds.
@@ -43,12 +43,8 @@ pub fn run(args: &DiffArgs, message_format: MessageFormat) -> Result<ExitCode, C
             Ok(found) => found,
             Err(code) => return Ok(code),
         };
-    let report = diff(
-        (expect_bt(&old, old_task)?, &old.model),
-        (expect_bt(&new, new_task)?, &new.model),
-        args.target.to_ir(),
-        args.budget,
-    );
+    let report =
+        diff(expect_compiled(&old, old_task)?, expect_compiled(&new, new_task)?, args.target, args.budget);
     let text = match args.format {
         Format::Json => {
             serde_json::to_string(&report).map_err(|err| CliError(format!("cannot encode JSON: {err}")))?

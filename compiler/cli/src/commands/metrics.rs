@@ -1,10 +1,11 @@
 //! `policyc metrics FILE [--target T] [--format table|json]`: the paper's metrics of every target.
 
-use super::{analyze_for_task, expect_bt, options, Format};
+use super::{analyze_for_task, expect_compiled, options, Format};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_ir::metrics::{task_metrics, Metrics, Target};
+use policyc_ir::analysis::metrics::Metrics;
+use policyc_ir::Target;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -13,8 +14,8 @@ pub struct MetricsArgs {
     /// The policy file (.pol).
     file: PathBuf,
     /// Only this target (default: all four, plus the effort).
-    #[arg(long, value_enum)]
-    target: Option<super::compile::Target>,
+    #[arg(long, value_parser = super::TargetParser)]
+    target: Option<Target>,
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
     /// The task to measure when the file has several.
@@ -31,10 +32,11 @@ pub fn run(args: &MetricsArgs, message_format: MessageFormat) -> Result<ExitCode
             Ok(found) => found,
             Err(code) => return Ok(code),
         };
-    let bt = expect_bt(&analysis, task)?;
-    let all = task_metrics(bt, &analysis.model);
+    let compiled = expect_compiled(&analysis, task)?;
+    let bt = compiled.bt;
+    let all = compiled.metrics();
     let targets: Vec<Target> = match args.target {
-        Some(target) => vec![target.to_ir()],
+        Some(target) => vec![target],
         None => Target::ALL.to_vec(),
     };
     let text = match args.format {
@@ -42,7 +44,7 @@ pub fn run(args: &MetricsArgs, message_format: MessageFormat) -> Result<ExitCode
         Format::Json => match args.target {
             None => serde_json::to_string(&all).map_err(json_error)? + "\n",
             Some(target) => {
-                let one = std::collections::BTreeMap::from([(target.name(), all.of(target.to_ir()))]);
+                let one = std::collections::BTreeMap::from([(target.name(), all.of(target))]);
                 serde_json::to_string(&one).map_err(json_error)? + "\n"
             }
         },

@@ -14,6 +14,7 @@ pub mod verify;
 use crate::io::{read_source, CliError};
 use crate::render::{self, MessageFormat};
 use crate::Allow;
+use policyc_ir::{Compiled, Lowered, Target};
 use policyc_sema::{Analysis, Options};
 use std::path::Path;
 
@@ -87,62 +88,82 @@ pub fn analyze_for_task(
     }
 }
 
-/// The BT of task `task`, which exists when the analysis has no errors.
-pub fn expect_bt(analysis: &Analysis, task: usize) -> Result<&policyc_ir::bt::Bt, CliError> {
+/// Task `task` ready to lower, which it is when the analysis has no errors.
+pub fn expect_compiled(analysis: &Analysis, task: usize) -> Result<Compiled<'_>, CliError> {
     analysis
-        .bts
-        .get(task)
-        .and_then(Option::as_ref)
+        .compiled(task)
         .ok_or_else(|| CliError("internal error: a task without errors has no BT".to_string()))
+}
+
+/// `--target bt|fsm|seq-fsm|hfsm`, parsed straight into the compiler's one [`Target`] (with
+/// each target's description in `--help`).
+#[derive(Clone, Copy, Debug)]
+pub struct TargetParser;
+
+impl clap::builder::TypedValueParser for TargetParser {
+    type Value = Target;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Target, clap::Error> {
+        let names = clap::builder::PossibleValuesParser::new(Target::ALL.map(Target::name));
+        let name = names.parse_ref(cmd, arg, value)?;
+        Target::maybe_from_name(&name).ok_or_else(|| clap::Error::new(clap::error::ErrorKind::InvalidValue))
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new(
+            Target::ALL
+                .into_iter()
+                .map(|t| clap::builder::PossibleValue::new(t.name()).help(t.description())),
+        ))
+    }
 }
 
 /// Render task `task` of `analysis` for `target` as `emit`.
 pub fn emit(
     analysis: &Analysis,
     task: usize,
-    target: compile::Target,
+    target: Target,
     emit: compile::Emit,
 ) -> Result<String, CliError> {
-    use compile::{Emit, Target};
+    use compile::Emit;
     use policyc_ir::emit::{bt as bt_emit, fsm as fsm_emit};
-    use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-    let model = &analysis.model;
-    let bt = expect_bt(analysis, task)?;
+    let compiled = expect_compiled(analysis, task)?;
+    let model = compiled.model;
     let json = |value: serde_json::Value| {
         serde_json::to_string_pretty(&value).map(|text| text + "\n").map_err(|err| CliError(err.to_string()))
     };
-    let unsupported = |what: &str| {
-        Err(CliError(format!("`--emit {what}` is not available for `--target {}`", target.name())))
-    };
-    match (target, emit) {
-        (Target::Bt, Emit::Text) => Ok(bt_emit::text(model, bt)),
-        (Target::Bt, Emit::Dot) => Ok(bt_emit::dot(model, bt)),
-        (Target::Bt, Emit::Json) => Ok(bt_emit::json(model, bt)),
-        (Target::Bt, Emit::Btcpp) => {
-            // BehaviorTree.CPP files hold every tree; the selected task is the one to execute.
-            let bts: Vec<&policyc_ir::bt::Bt> = analysis.bts.iter().flatten().collect();
-            Ok(bt_emit::btcpp(model, &bts, &bt.task))
-        }
-        (Target::Bt, Emit::Scxml) => unsupported("scxml"),
-        (Target::Fsm | Target::SeqFsm, _) => {
-            let fsm = if target == Target::Fsm { lower_fsm(bt, model) } else { lower_seq_fsm(bt, model) };
-            match emit {
-                Emit::Text => Ok(fsm_emit::fsm_text(&fsm, model)),
-                Emit::Dot => Ok(fsm_emit::fsm_dot(&fsm, model)),
-                Emit::Json => json(fsm_emit::fsm_json(&fsm, model)),
-                Emit::Scxml => Ok(fsm_emit::fsm_scxml(&fsm, model)),
-                Emit::Btcpp => unsupported("btcpp"),
+    let unsupported =
+        |what: &str| Err(CliError(format!("`--emit {what}` is not available for `--target {target}`")));
+    match compiled.lower(target) {
+        Lowered::Bt(bt) => match emit {
+            Emit::Text => Ok(bt_emit::text(model, bt)),
+            Emit::Dot => Ok(bt_emit::dot(model, bt)),
+            Emit::Json => Ok(bt_emit::json(model, bt)),
+            Emit::Btcpp => {
+                // BehaviorTree.CPP files hold every tree; the selected task is the one to execute.
+                let bts: Vec<&policyc_ir::bt::Bt> = analysis.bts.iter().flatten().collect();
+                Ok(bt_emit::btcpp(model, &bts, &bt.task))
             }
-        }
-        (Target::Hfsm, _) => {
-            let hfsm = lower_hfsm(bt, model);
-            match emit {
-                Emit::Text => Ok(fsm_emit::hfsm_text(&hfsm, model)),
-                Emit::Dot => Ok(fsm_emit::hfsm_dot(&hfsm, model)),
-                Emit::Json => json(fsm_emit::hfsm_json(&hfsm, model)),
-                Emit::Scxml => Ok(fsm_emit::hfsm_scxml(&hfsm, model)),
-                Emit::Btcpp => unsupported("btcpp"),
-            }
-        }
+            Emit::Scxml => unsupported("scxml"),
+        },
+        Lowered::Fsm(fsm) => match emit {
+            Emit::Text => Ok(fsm_emit::fsm_text(&fsm, model)),
+            Emit::Dot => Ok(fsm_emit::fsm_dot(&fsm, model)),
+            Emit::Json => json(fsm_emit::fsm_json(&fsm, model)),
+            Emit::Scxml => Ok(fsm_emit::fsm_scxml(&fsm, model)),
+            Emit::Btcpp => unsupported("btcpp"),
+        },
+        Lowered::Hfsm(hfsm) => match emit {
+            Emit::Text => Ok(fsm_emit::hfsm_text(&hfsm, model)),
+            Emit::Dot => Ok(fsm_emit::hfsm_dot(&hfsm, model)),
+            Emit::Json => json(fsm_emit::hfsm_json(&hfsm, model)),
+            Emit::Scxml => Ok(fsm_emit::hfsm_scxml(&hfsm, model)),
+            Emit::Btcpp => unsupported("btcpp"),
+        },
     }
 }

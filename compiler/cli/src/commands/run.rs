@@ -9,11 +9,10 @@
 //! know, and skills or conditions the world does not implement as declared: every mismatch is
 //! a diagnostic, before the first tick); 2 for usage and I/O errors.
 
-use super::{analyze_for_task, expect_bt, options, print_diagnostic_list, print_diagnostics};
+use super::{analyze_for_task, expect_compiled, options, print_diagnostic_list, print_diagnostics};
 use crate::io::{read_source, write_atomically, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_runtime::{ChatterLimit, JsonlTrace, NoTrace, Policy, RunConfig, RunSummary};
 use policyc_sim::episode::{run_episode_observed, EpisodeError};
 use std::path::{Path, PathBuf};
@@ -26,8 +25,8 @@ pub const EXIT_RUN_FAILED: u8 = 3;
 pub struct RunArgs {
     /// The policy file (.pol).
     pub file: PathBuf,
-    #[arg(long, value_enum)]
-    pub target: super::compile::Target,
+    #[arg(long, value_parser = super::TargetParser)]
+    pub target: policyc_ir::Target,
     /// `lab` (the embedded simulated lab, default), `symbolic` (declared effects only, no
     /// physics), or a world TOML file.
     #[arg(long, default_value = "lab")]
@@ -102,24 +101,9 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
             Err(code) => return Ok(code),
         };
     let model = &analysis.model;
-    let bt = expect_bt(&analysis, task)?;
-    let lowered_fsm;
-    let lowered_hfsm;
-    let policy = match args.target {
-        super::compile::Target::Bt => Policy::Bt(bt),
-        super::compile::Target::Fsm => {
-            lowered_fsm = lower_fsm(bt, model);
-            Policy::Fsm(&lowered_fsm)
-        }
-        super::compile::Target::SeqFsm => {
-            lowered_fsm = lower_seq_fsm(bt, model);
-            Policy::Fsm(&lowered_fsm)
-        }
-        super::compile::Target::Hfsm => {
-            lowered_hfsm = lower_hfsm(bt, model);
-            Policy::Hfsm(&lowered_hfsm)
-        }
-    };
+    let compiled = expect_compiled(&analysis, task)?;
+    let lowered = compiled.lower(args.target);
+    let policy = Policy::from(&lowered);
 
     if args.world == "symbolic" {
         if args.plot.is_some() {
@@ -229,7 +213,8 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
     let (summary, world) = (&episode.summary, &episode.world);
     print_summary(summary, Some(&episode.stats), episode.wall_seconds);
     if let Some(path) = &args.plot {
-        let title = format!("{} — {} on {} ({})", bt.task, policy.target_name(), args.world, args.scenario);
+        let title =
+            format!("{} — {} on {} ({})", compiled.task(), policy.target_name(), args.world, args.scenario);
         let svg = policyc_sim::plot::render_svg(world, &title)
             .map_err(|err| CliError(format!("cannot draw the plot: {err}")))?;
         write_atomically(path, svg.as_bytes())?;

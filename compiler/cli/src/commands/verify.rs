@@ -1,14 +1,13 @@
 //! `policyc verify FILE`: in every valuation of the task's ground conditions, the BT, the
-//! fault-tolerant FSM's SELECTOR and the HFSM choose the same action (SPEC §4) — checked twice:
-//! on the compiler's evaluators of the lowered structures (`policyc_ir::verify`) and on the
-//! runtime's executors that `run` and `batch` use (`policyc_runtime::verify`).
+//! fault-tolerant FSM's SELECTOR and the HFSM choose the same action (SPEC §4) — checked on the
+//! runtime's executors that `run` and `batch` use (`policyc_runtime::verify`), each ticking the
+//! structure the compiler lowered.
 
-use super::{analyze_for_task, expect_bt, options};
+use super::{analyze_for_task, expect_compiled, options};
 use crate::io::{write_output, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_ir::lower::{lower_fsm, lower_hfsm};
-use policyc_ir::verify::{verify, VerifyOptions, VerifyReport};
+use policyc_ir::analysis::verify::{VerifyOptions, VerifyReport};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -36,7 +35,8 @@ pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode,
             Ok(found) => found,
             Err(code) => return Ok(code),
         };
-    let bt = expect_bt(&analysis, task)?;
+    let compiled = expect_compiled(&analysis, task)?;
+    let bt = compiled.bt;
     let mut options = VerifyOptions::default();
     if let Some(seed) = args.seed {
         options.seed = seed;
@@ -44,20 +44,12 @@ pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode,
     if let Some(samples) = args.samples {
         options.samples = samples;
     }
-    let compiled = verify(bt, &analysis.model, options);
-    let report = if compiled.counterexample.is_some() {
-        compiled
-    } else {
-        let model = &analysis.model;
-        let (fsm, hfsm) = (lower_fsm(bt, model), lower_hfsm(bt, model));
-        match policyc_runtime::verify_executors(bt, model, &fsm, &hfsm, options) {
-            Ok(executors) => executors,
-            // Every declared skill and condition is implemented by the check's own world; a
-            // binding error would be a bug of the check, reported as such.
-            Err(error) => return Err(CliError(format!("verify could not bind the executors: {error}"))),
-        }
+    let report: VerifyReport = match policyc_runtime::verify(compiled, options) {
+        Ok(report) => report,
+        // Every declared skill and condition is implemented by the check's own world; a binding
+        // error would be a bug of the check, reported as such.
+        Err(error) => return Err(CliError(format!("verify could not bind the executors: {error}"))),
     };
-    let report: VerifyReport = report;
     // With `retry`, each ground action that can give up is one more bit of a valuation.
     let leaves = match report.give_ups {
         0 => format!("{} conditions", report.conditions),
@@ -77,10 +69,7 @@ pub fn run(args: &VerifyArgs, message_format: MessageFormat) -> Result<ExitCode,
         None => {
             write_output(
                 None,
-                &format!(
-                    "verified task {}: BT ≡ FSM ≡ HFSM on {how}, in the lowered structures and in the runtime's executors\n",
-                    bt.task
-                ),
+                &format!("verified task {}: BT ≡ FSM ≡ HFSM on {how}, in the runtime's executors\n", bt.task),
             )?;
             Ok(ExitCode::SUCCESS)
         }

@@ -13,4 +13,4 @@ pub mod simulate;
 pub use fsm::{lower_fsm, lower_fsm_with_plan, lower_seq_fsm};
 pub(crate) use fsm::{lower_fsm_with_keys, lower_seq_fsm_with_keys};
 pub use hfsm::lower_hfsm;
-pub use simulate::{nominal_plan, tick_memoryless, tick_memoryless_with, AtomTable, TickResult};
+pub use simulate::{nominal_plan, AtomTable, TickResult};

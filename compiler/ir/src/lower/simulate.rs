@@ -8,7 +8,7 @@
 use std::collections::BTreeSet;
 
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::fsm::{NominalPlan, Outcome, PlanEnd, Valuation};
+use crate::fsm::{NominalPlan, Outcome, PlanEnd};
 use crate::model::{GoalKind, GroundAtom, Model, PatternArg};
 
 use super::names::LocalMap;
@@ -99,60 +99,6 @@ pub struct TickResult {
     pub outcome: Outcome,
     /// The Action node that was ticked (and returned Running).
     pub action: Option<NodeId>,
-}
-
-/// One tick from the root, by the definition (reactive Sequence/Fallback, actions Running).
-/// Iterative over an explicit stack, so deep trees cannot overflow.
-pub fn tick_memoryless(bt: &Bt, holds: &mut dyn FnMut(&GroundAtom) -> bool) -> TickResult {
-    let mut holds = holds;
-    tick_memoryless_with(bt, &mut holds).0
-}
-
-/// [`tick_memoryless`] where some skills with `retry` may have given up (`valuation.gave_up`):
-/// such an action node fails at once and the tick goes on past it. The flag says whether the
-/// result is a Failure that came from a skill that gave up (the root fails for good).
-pub fn tick_memoryless_with(bt: &Bt, valuation: &mut dyn Valuation) -> (TickResult, bool) {
-    if bt.is_empty() {
-        return (TickResult { outcome: Outcome::Failure, action: None }, false);
-    }
-    // (control node, position of the child being evaluated)
-    let mut stack: Vec<(NodeId, usize)> = Vec::new();
-    let mut current = Bt::ROOT;
-    loop {
-        let node = bt.node(current);
-        let (result, gave_up) = match &node.kind {
-            NodeKind::Condition(atom) => {
-                let outcome = if valuation.atom(atom) { Outcome::Success } else { Outcome::Failure };
-                (TickResult { outcome, action: None }, false)
-            }
-            NodeKind::Action(action) if valuation.gave_up(action) => {
-                (TickResult { outcome: Outcome::Failure, action: None }, true)
-            }
-            NodeKind::Action(_) => (TickResult { outcome: Outcome::Running, action: Some(current) }, false),
-            NodeKind::Sequence | NodeKind::Fallback if !node.children.is_empty() => {
-                stack.push((current, 0));
-                current = node.children[0];
-                continue;
-            }
-            NodeKind::Sequence => (TickResult { outcome: Outcome::Success, action: None }, false),
-            NodeKind::Fallback => (TickResult { outcome: Outcome::Failure, action: None }, false),
-        };
-        // The parent continues with its next child, or returns this child's status (past its
-        // last child that is `continue_on`, which the child just returned).
-        loop {
-            let Some((parent, position)) = stack.pop() else {
-                return (result, gave_up);
-            };
-            let parent_node = bt.node(parent);
-            let continue_on =
-                if parent_node.kind == NodeKind::Sequence { Outcome::Success } else { Outcome::Failure };
-            if result.outcome == continue_on && position + 1 < parent_node.children.len() {
-                stack.push((parent, position + 1));
-                current = parent_node.children[position + 1];
-                break;
-            }
-        }
-    }
 }
 
 /// The cached result of one node in the [`IncrementalTicker`].

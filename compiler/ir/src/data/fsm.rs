@@ -893,15 +893,6 @@ impl OutgoingTable {
     }
 }
 
-/// What the SELECTOR (with preemptions checked first) decides in one valuation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SelectorChoice {
-    /// Go to this state (a step, a connected state or SUCCESS).
-    Enter(StateId),
-    /// No guard holds: the SELECTOR has nothing to run (the BT's root would return Failure).
-    Nothing,
-}
-
 impl Fsm {
     pub fn state(&self, id: StateId) -> &State {
         &self.states[id.index()]
@@ -968,38 +959,6 @@ impl Fsm {
     /// with that outcome — the sequential FSM on Failure).
     pub fn maybe_next_on_outcome(&self, source: StateId, outcome: Outcome) -> Option<StateId> {
         self.outgoing(source).find(|t| t.trigger == Trigger::Outcome(outcome)).map(|t| t.target)
-    }
-
-    /// The SELECTOR's decision: preemptions (priority order), then SUCCESS and the steps. This
-    /// is what `verify` compares with the BT; the runtime calls it when in SELECTOR.
-    pub fn selector_choice(&self, holds: &mut dyn Valuation) -> SelectorChoice {
-        let Some(selector) = self.maybe_selector() else {
-            return SelectorChoice::Nothing;
-        };
-        let values = self.guards.evaluate_all(holds);
-        self.selector_choice_with(selector, &values)
-    }
-
-    /// [`Fsm::selector_choice`] with guard values already computed by [`Guards::evaluate_all`].
-    pub fn selector_choice_with(&self, selector: StateId, values: &[bool]) -> SelectorChoice {
-        Fsm::choice_among(self.outgoing(selector), values)
-    }
-
-    /// The first guarded transition among `transitions` (a SELECTOR's, in check order) whose
-    /// guard holds in `values`: what [`Fsm::selector_choice_with`] decides, for callers that
-    /// keep the SELECTOR's transitions from an [`OutgoingTable`] across many valuations.
-    pub fn choice_among<'a>(
-        transitions: impl IntoIterator<Item = &'a Transition>,
-        values: &[bool],
-    ) -> SelectorChoice {
-        for transition in transitions {
-            if let Trigger::Guard { guard, .. } = transition.trigger {
-                if values.get(guard.index()).copied().unwrap_or(false) {
-                    return SelectorChoice::Enter(transition.target);
-                }
-            }
-        }
-        SelectorChoice::Nothing
     }
 
     /// The graph the paper's metrics count: one vertex per state, one edge per distinct

@@ -31,7 +31,7 @@
 //! The module is generic: [`graph`] (the multigraph and its prepared form), [`bounds`] (lower
 //! bounds), [`search`] (upper bounds and branch-and-bound) and [`script`] (edit scripts). It knows
 //! nothing of BTs or state machines; the graphs of the compiled targets are built in
-//! [`crate::diff`].
+//! [`crate::analysis::diff`].
 
 mod bounds;
 mod graph;
@@ -49,7 +49,7 @@ pub use script::{edit_script, Edit, EditScript, Renamed};
 use search::{local_search, structural_mapping, Search};
 
 // Kept here for callers that name it through `ged`.
-pub use crate::diff::fsm_ged;
+pub use crate::analysis::diff::fsm_ged;
 
 /// Lower and upper bound of one GED computation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -17,48 +17,16 @@
 
 use serde::Serialize;
 
+use crate::analysis::diff::fsm_ged_with_keys;
+use crate::analysis::ged::GedOptions;
 use crate::bt::Bt;
-use crate::diff::fsm_ged_with_keys;
 use crate::fsm::{Fsm, StateId};
-use crate::ged::{GedOptions, Graph};
 use crate::hfsm::Hfsm;
 use crate::lower::names::{NameClasses, NameKeys};
-use crate::lower::{
-    lower_fsm, lower_fsm_with_keys, lower_hfsm, lower_seq_fsm, lower_seq_fsm_with_keys, nominal_plan,
-};
+use crate::lower::{lower_fsm_with_keys, lower_hfsm, lower_seq_fsm_with_keys, nominal_plan};
 use crate::model::Model;
+use crate::target::Target;
 use crate::HashSet;
-
-/// A compilation target, as `--target` names it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-pub enum Target {
-    #[serde(rename = "bt")]
-    Bt,
-    #[serde(rename = "fsm")]
-    Fsm,
-    #[serde(rename = "seq-fsm")]
-    SeqFsm,
-    #[serde(rename = "hfsm")]
-    Hfsm,
-}
-
-impl Target {
-    pub const ALL: [Target; 4] = [Target::Bt, Target::Fsm, Target::SeqFsm, Target::Hfsm];
-
-    /// `bt`, `fsm`, `seq-fsm`, `hfsm`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Target::Bt => "bt",
-            Target::Fsm => "fsm",
-            Target::SeqFsm => "seq-fsm",
-            Target::Hfsm => "hfsm",
-        }
-    }
-
-    pub fn maybe_from_name(name: &str) -> Option<Target> {
-        Target::ALL.into_iter().find(|t| t.name() == name)
-    }
-}
 
 /// The metrics of one target (the paper's tables).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -240,14 +208,4 @@ pub fn task_metrics_of(bt: &Bt, targets: &CompiledTargets) -> TaskMetrics {
 /// Lower `bt` to every target and measure them.
 pub fn task_metrics(bt: &Bt, model: &Model) -> TaskMetrics {
     task_metrics_of(bt, &CompiledTargets::new(bt, model))
-}
-
-/// The graph GED compares for a target (string labels, so two files' graphs compare by name).
-pub fn target_graph(target: Target, bt: &Bt, model: &Model) -> Graph {
-    match target {
-        Target::Bt => Graph::of_bt(bt, model),
-        Target::Fsm => Graph::of_fsm(&lower_fsm(bt, model), model),
-        Target::SeqFsm => Graph::of_fsm(&lower_seq_fsm(bt, model), model),
-        Target::Hfsm => Graph::of_hfsm(&lower_hfsm(bt, model), model),
-    }
 }

@@ -9,13 +9,14 @@
 //! With `retry`, a valuation also says which skills gave up (their action node fails at once,
 //! see [`crate::lower::reach`]), and "the root fails for good" ([`Decision::GaveUp`]: the FSM's
 //! FAILURE state) is a decision of its own.
-
-use crate::HashMap;
+//!
+//! This module is the data of the check and its enumeration ([`check_valuations`]); the
+//! decisions themselves are made by the code that runs the policies, the runtime's executors
+//! (`policyc_runtime::verify`), so there is one tick semantics per target, not a second copy
+//! here.
 
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::fsm::{Fsm, SelectorChoice, StateKind, Transition, WithGiveUps};
-use crate::hfsm::{ContainerKind, Hfsm, Outcome};
-use crate::lower::{lower_fsm, lower_hfsm, tick_memoryless_with, AtomTable};
+use crate::lower::AtomTable;
 use crate::model::{GroundAction, GroundAtom, Model};
 
 /// What one tick decides.
@@ -116,92 +117,6 @@ pub struct VerifyReport {
     pub counterexample: Option<Counterexample>,
 }
 
-/// One valuation: the conditions (indexed like the [`AtomTable`]) and which skills gave up
-/// (indexed like the BT's actions with `retry`).
-struct Valuation<'v> {
-    atoms: &'v HashMap<&'v GroundAtom, usize>,
-    give_ups: &'v HashMap<&'v GroundAction, usize>,
-    values: &'v [bool],
-    gave_up: &'v [bool],
-}
-
-impl Valuation<'_> {
-    fn atom(&self, atom: &GroundAtom) -> bool {
-        self.atoms.get(atom).is_some_and(|&i| self.values[i])
-    }
-
-    fn gave_up(&self, action: &GroundAction) -> bool {
-        self.give_ups.get(action).is_some_and(|&i| self.gave_up[i])
-    }
-}
-
-/// The BT's decision under one valuation.
-fn bt_decision(bt: &Bt, valuation: &Valuation) -> Decision {
-    let (tick, gave_up) = tick_memoryless_with(
-        bt,
-        &mut WithGiveUps(
-            |atom: &GroundAtom| valuation.atom(atom),
-            |action: &GroundAction| valuation.gave_up(action),
-        ),
-    );
-    match (tick.outcome, tick.action) {
-        (Outcome::Running, Some(node)) => Decision::Action(node),
-        (Outcome::Success, _) => Decision::Success,
-        _ if gave_up => Decision::GaveUp,
-        _ => Decision::Failure,
-    }
-}
-
-fn hfsm_decision(hfsm: &Hfsm, valuation: &Valuation) -> Decision {
-    let mut ticked: Option<NodeId> = None;
-    // Whether the last leaf entered was a skill that gave up (its failure is the root's).
-    let mut last_gave_up = false;
-    let outcome = hfsm.tick(&mut |_, container| match &container.kind {
-        ContainerKind::Condition(atom) => {
-            last_gave_up = false;
-            if valuation.atom(atom) {
-                Outcome::Success
-            } else {
-                Outcome::Failure
-            }
-        }
-        ContainerKind::Action(action) if valuation.gave_up(action) => {
-            last_gave_up = true;
-            Outcome::Failure
-        }
-        ContainerKind::Action(_) => {
-            last_gave_up = false;
-            ticked.get_or_insert(container.bt_node);
-            Outcome::Running
-        }
-        _ => Outcome::Failure,
-    });
-    match (outcome, ticked) {
-        (Outcome::Running, Some(node)) => Decision::Action(node),
-        (Outcome::Success, _) => Decision::Success,
-        _ if last_gave_up => Decision::GaveUp,
-        _ => Decision::Failure,
-    }
-}
-
-/// The FSM's SELECTOR decision; `selector`: its transitions in check order, looked up once
-/// (a scan of every transition per valuation made `verify` cubic in the `always` goals).
-fn fsm_decision(fsm: &Fsm, selector: &[&Transition], valuation: &Valuation) -> Decision {
-    let guard_values = fsm.guards.evaluate_all(&mut WithGiveUps(
-        |atom: &GroundAtom| valuation.atom(atom),
-        |action: &GroundAction| valuation.gave_up(action),
-    ));
-    match Fsm::choice_among(selector.iter().copied(), &guard_values) {
-        SelectorChoice::Enter(state) => match fsm.state(state).kind {
-            StateKind::Success => Decision::Success,
-            StateKind::Failure => Decision::GaveUp,
-            StateKind::Selector => Decision::Failure,
-            _ => Decision::Action(fsm.state(state).bt_node),
-        },
-        SelectorChoice::Nothing => Decision::Failure,
-    }
-}
-
 /// The ground actions of `bt` whose skill has `retry`, in node order.
 fn actions_with_retry(bt: &Bt, model: &Model) -> Vec<GroundAction> {
     let mut out: Vec<GroundAction> = Vec::new();
@@ -232,8 +147,8 @@ impl Leaves {
 
 /// Enumerate (or sample) every valuation of `leaves` — `values[i]` for `leaves.atoms[i]`,
 /// `gave_up[j]` for `leaves.give_ups[j]` — and stop at the first for which `compare` returns a
-/// disagreement `(bt's decision, other's decision, which other)`. The one enumeration behind
-/// [`verify_targets`] (the compiler's evaluators) and the runtime's check of its executors.
+/// disagreement `(bt's decision, other's decision, which other)`: the enumeration behind the
+/// runtime's check of its executors.
 pub fn check_valuations(
     leaves: &Leaves,
     options: VerifyOptions,
@@ -278,39 +193,4 @@ pub fn check_valuations(
         }
     }
     report(total, None)
-}
-
-/// Check `fsm` and `hfsm` (lowered from `bt`, possibly modified by a test) against `bt`.
-pub fn verify_targets(
-    bt: &Bt,
-    model: &Model,
-    fsm: &Fsm,
-    hfsm: &Hfsm,
-    options: VerifyOptions,
-) -> VerifyReport {
-    let leaves = Leaves::of_bt(bt, model);
-    let index: HashMap<&GroundAtom, usize> = leaves.atoms.iter().enumerate().map(|(i, a)| (a, i)).collect();
-    let give_up_index: HashMap<&GroundAction, usize> =
-        leaves.give_ups.iter().enumerate().map(|(i, a)| (a, i)).collect();
-    let table = fsm.outgoing_table();
-    let selector: Vec<&Transition> =
-        fsm.maybe_selector().map(|id| table.of(fsm, id).collect()).unwrap_or_default();
-    check_valuations(&leaves, options, |values, gave_up| {
-        let valuation = Valuation { atoms: &index, give_ups: &give_up_index, values, gave_up };
-        let expected = bt_decision(bt, &valuation);
-        [
-            (Checked::Fsm, fsm_decision(fsm, &selector, &valuation)),
-            (Checked::Hfsm, hfsm_decision(hfsm, &valuation)),
-        ]
-        .into_iter()
-        .find(|(_, got)| *got != expected)
-        .map(|(target, got)| (expected, got, target))
-    })
-}
-
-/// Lower `bt` and check BT ≡ FSM ≡ HFSM.
-pub fn verify(bt: &Bt, model: &Model, options: VerifyOptions) -> VerifyReport {
-    let fsm = lower_fsm(bt, model);
-    let hfsm = lower_hfsm(bt, model);
-    verify_targets(bt, model, &fsm, &hfsm, options)
 }

@@ -1,4 +1,4 @@
-//! The graphs `policyc diff` compares, one per target, for the generic GED of [`crate::ged`]:
+//! The graphs `policyc diff` compares, one per target, for the generic GED of [`crate::analysis::ged`]:
 //! the BT as a tree, the FSM's metrics graph (one edge per distinct pair, labeled with its set
 //! of transition kinds) and the HFSM's flattened multigraph; and the FSM's graph prepared
 //! directly (the effort metric compares two 40k-state FSMs); and `policyc diff`'s report: both
@@ -6,15 +6,15 @@
 
 use serde::Serialize;
 
-use crate::bt::{Bt, NodeKind};
-use crate::fsm::{Fsm, StateKind};
-use crate::ged::{
+use crate::analysis::ged::{
     ged, ged_prepared, Edit, EditScript, GedBounds, GedOptions, GedResult, Graph, Prepared, Renamed, Unproved,
 };
+use crate::bt::{Bt, NodeKind};
+use crate::fsm::{Fsm, StateKind};
 use crate::hfsm::{FlatVertex, Hfsm};
 use crate::lower::names::{LocalMap, NameKey, NameKeys, Word};
-use crate::metrics::{target_graph, Target};
 use crate::model::Model;
+use crate::target::{Compiled, Target};
 use crate::{HashMap, HashSet};
 
 impl Graph {
@@ -317,10 +317,10 @@ pub struct DiffReport {
     pub scripts: Vec<Script>,
 }
 
-/// Compare two compiled structures (typically two files' BTs) on one target.
-pub fn diff(old: (&Bt, &Model), new: (&Bt, &Model), target: Target, budget: u64) -> DiffReport {
-    let g1 = target_graph(target, old.0, old.1);
-    let g2 = target_graph(target, new.0, new.1);
+/// Compare two compiled tasks (typically two files' versions of one task) on one target.
+pub fn diff(old: Compiled<'_>, new: Compiled<'_>, target: Target, budget: u64) -> DiffReport {
+    let g1 = old.graph(target);
+    let g2 = new.graph(target);
     diff_graphs(&g1, &g2, target, budget)
 }
 
