@@ -87,8 +87,8 @@ impl<'a> Compiled<'a> {
     pub fn lower(&self, target: Target) -> Lowered<'a> {
         match target {
             Target::Bt => Lowered::Bt(self.bt),
-            Target::Fsm => Lowered::Fsm(self.fsm()),
-            Target::SeqFsm => Lowered::Fsm(self.seq_fsm()),
+            Target::Fsm => Lowered::Fsm(Box::new(self.fsm())),
+            Target::SeqFsm => Lowered::Fsm(Box::new(self.seq_fsm())),
             Target::Hfsm => Lowered::Hfsm(self.hfsm()),
         }
     }
@@ -129,7 +129,8 @@ impl<'a> Compiled<'a> {
 #[derive(Clone, Debug)]
 pub enum Lowered<'a> {
     Bt(&'a Bt),
-    Fsm(Fsm),
+    /// Boxed: an FSM's tables are several times the size of the other variants'.
+    Fsm(Box<Fsm>),
     Hfsm(Hfsm),
 }
 

@@ -231,7 +231,7 @@ impl BtDecider {
         }
         let trace = &mut NoTrace;
         self.run.restart(&[]);
-        self.run.engine.begin_tick(&mut self.world, trace);
+        self.run.engine.begin_tick(&self.world, trace);
         let status = self.run.executor.tick(&mut self.run.engine, &mut self.world, trace);
         let running = self.run.engine.running().map(|r| r.node);
         tree_decision(status, running, self.run.executor.failed_finally(status))
