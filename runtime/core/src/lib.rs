@@ -89,8 +89,8 @@ pub use engine::{BindingError, Declared, Mismatch, MissingImplementations, RunCo
 pub use skill::{ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World};
 pub use symbolic::{Scenario, ScenarioError, SymbolicWorld};
 pub use trace::{
-    failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome,
-    RunSummary, SkillCounts, TraceEvent, TraceSink,
+    failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, NodeStatus,
+    Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink, ViewTrace,
 };
 pub use verify::{verify, verify_executors, BtDecider};
 
@@ -227,6 +227,7 @@ impl<W: World> Session<W> {
         }
         if self.engine.tick == 0 && trace.enabled() {
             trace.record(&TraceEvent::Begin {
+                trace_version: trace::TRACE_VERSION,
                 target: std::borrow::Cow::Borrowed(self.target),
                 task: std::borrow::Cow::Borrowed(&self.task),
             });

@@ -2,9 +2,10 @@
 //! failure / cancel, conditions that changed), the final [`RunSummary`], and the sinks that
 //! receive them (nothing, memory, or JSON Lines for `policyc run --trace OUT`).
 //!
-//! # The trace format (`--trace OUT.jsonl`)
+//! # The trace format (`--trace OUT.jsonl`), version 2
 //!
-//! One JSON object per line, tagged by `"event"`: `begin` (`target`, `task`), `condition`
+//! One JSON object per line, tagged by `"event"`: `begin` (`trace_version` — [`TRACE_VERSION`],
+//! `target`, `task`), `condition`
 //! (`tick`, `atom`, `value`), `skill_start` / `skill_success` (`tick`, `action`, `node`),
 //! `skill_failure` / `skill_cancel` (the same plus `reason`), `transition` (`tick`, `from`,
 //! `to`, `label`), `retry` (`tick`, `action`, `node`, `attempt` — the attempt that comes next —,
@@ -17,6 +18,18 @@
 //! `chattering`, `stopped-by-emergency`, spelled as `policyc run` and batch records spell them;
 //! its `failures` list `{skill, reason, count}` per ground action and reason, sorted.
 //!
+//! What `policyc view` needs is recorded through [`ViewTrace`] (`policyc run --trace` always
+//! does): right after `begin`, `graph` (the compiled policy with the executors' node ids:
+//! [`PolicyGraph`]) and, for the simulated lab, `map` (`svg`, `width`, `height`, `origin`,
+//! `scale`, `robot_radius`, `cubes`: the room's top view and where it puts world coordinates);
+//! before each `tick`, `statuses` (`tick`, `set`: `[node, status]` pairs for the nodes whose
+//! [`NodeStatus`] changed since the last tick — deltas, so a long run stays small); and from a
+//! world with geometry, `pose` (`tick`, `x`, `y`, `yaw`: where the robot is when tick `tick`
+//! begins, written when it moved), `cube` (`tick`, `cube` — an index into `map.cubes` —, `x`,
+//! `y`) and `world` (`tick`, `kind`: `disturbance` or `note`, `text`). Version 1 traces (before
+//! `trace_version`) had none of these. A run stopped before its end (Ctrl-C on `--serve`) has
+//! no `end`.
+//!
 //! Events borrow the labels the executor computed once when it bound the policy, so recording
 //! costs no allocation in the executor; a sink that is not [`TraceSink::enabled`] costs nothing
 //! at all, which is what benchmarks use.
@@ -27,14 +40,69 @@ use std::io::{self, Write};
 
 use serde::{Deserialize, Serialize};
 
+use crate::skill::Status;
+
+mod graph;
+
+pub use graph::{GraphEdge, GraphNode, PolicyGraph, MAX_GRAPH_EDGES, MAX_GRAPH_NODES};
+
+/// The trace format written by this runtime (`begin`'s `trace_version`). 2: `trace_version`
+/// itself, and the `graph`, `map`, `statuses`, `pose`, `cube` and `world` events.
+pub const TRACE_VERSION: u32 = 2;
+
 /// One thing that happened in a run. Serialised as one JSON object per line, tagged by `event`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum TraceEvent<'a> {
-    /// First event of a run: which target runs which task.
+    /// First event of a run: the format's version ([`TRACE_VERSION`]) and which target runs
+    /// which task.
     Begin {
+        trace_version: u32,
         target: Cow<'a, str>,
         task: Cow<'a, str>,
+    },
+    /// The compiled policy, with the ids the other events use (right after `begin`, when
+    /// recorded through [`ViewTrace`]).
+    Graph(Cow<'a, PolicyGraph>),
+    /// The world's top view (right after `graph`): an SVG of `width × height` pixels that puts
+    /// world point (x, y) at pixel (`origin[0]` + x·`scale`, `origin[1]` − y·`scale`); the
+    /// robot's radius in metres and the cubes' names, which `cube` events index.
+    Map {
+        svg: Cow<'a, str>,
+        width: u32,
+        height: u32,
+        origin: [f64; 2],
+        scale: f64,
+        robot_radius: f64,
+        cubes: Cow<'a, [String]>,
+    },
+    /// Before a `tick`: the nodes whose status changed since the previous tick, by id, in id
+    /// order ([`NodeStatus`]; a node not listed keeps its status).
+    Statuses {
+        tick: u64,
+        set: Cow<'a, [(u32, NodeStatus)]>,
+    },
+    /// Where the robot is when tick `tick` begins (metres, radians), when it moved since the
+    /// last `pose`.
+    Pose {
+        tick: u64,
+        x: f64,
+        y: f64,
+        yaw: f64,
+    },
+    /// Where cube `cube` (an index into the map's `cubes`) is when tick `tick` begins, when it
+    /// moved.
+    Cube {
+        tick: u64,
+        cube: u32,
+        x: f64,
+        y: f64,
+    },
+    /// Something the world did by itself during tick `tick` (`kind`: `disturbance`, `note`).
+    World {
+        tick: u64,
+        kind: Cow<'a, str>,
+        text: Cow<'a, str>,
     },
     /// A condition the policy uses changed value since it was last reported (or its initial
     /// value, at tick 0). Reported when a tick begins, and right after a skill ends or is
@@ -122,7 +190,27 @@ impl TraceEvent<'_> {
             Cow::Owned(text.into_owned())
         }
         match self {
-            TraceEvent::Begin { target, task } => TraceEvent::Begin { target: own(target), task: own(task) },
+            TraceEvent::Begin { trace_version, target, task } => {
+                TraceEvent::Begin { trace_version, target: own(target), task: own(task) }
+            }
+            TraceEvent::Graph(graph) => TraceEvent::Graph(Cow::Owned(graph.into_owned())),
+            TraceEvent::Map { svg, width, height, origin, scale, robot_radius, cubes } => TraceEvent::Map {
+                svg: own(svg),
+                width,
+                height,
+                origin,
+                scale,
+                robot_radius,
+                cubes: Cow::Owned(cubes.into_owned()),
+            },
+            TraceEvent::Statuses { tick, set } => {
+                TraceEvent::Statuses { tick, set: Cow::Owned(set.into_owned()) }
+            }
+            TraceEvent::Pose { tick, x, y, yaw } => TraceEvent::Pose { tick, x, y, yaw },
+            TraceEvent::Cube { tick, cube, x, y } => TraceEvent::Cube { tick, cube, x, y },
+            TraceEvent::World { tick, kind, text } => {
+                TraceEvent::World { tick, kind: own(kind), text: own(text) }
+            }
             TraceEvent::Condition { tick, atom, value } => {
                 TraceEvent::Condition { tick, atom: own(atom), value }
             }
@@ -166,6 +254,153 @@ pub trait TraceSink {
         true
     }
     fn record(&mut self, event: &TraceEvent<'_>);
+    /// `true` when the sink wants every node's status per tick ([`TraceSink::node_status`]):
+    /// only then do the executors report them (asked once per tick, so other sinks pay one call).
+    fn wants_statuses(&self) -> bool {
+        false
+    }
+    /// The executor visited `node` (BT node id, FSM state, HFSM container) in the current tick
+    /// and it returned `status` — in visit order, before the tick's `tick` event.
+    fn node_status(&mut self, node: u32, status: Status) {
+        let _ = (node, status);
+    }
+}
+
+/// A node's status in one tick, as the page colours it: `running` (yellow), `success`
+/// (green), `failure` (red), `halted` (grey: it was running the tick before and was not
+/// ticked in this one, so its skill was halted or preempted), or `idle` (not ticked).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NodeStatus {
+    Idle,
+    Running,
+    Success,
+    Failure,
+    Halted,
+}
+
+impl From<Status> for NodeStatus {
+    fn from(status: Status) -> NodeStatus {
+        match status {
+            Status::Running => NodeStatus::Running,
+            Status::Success => NodeStatus::Success,
+            Status::Failure => NodeStatus::Failure,
+        }
+    }
+}
+
+impl PolicyGraph {
+    /// The `graph` event of this graph.
+    pub fn into_event(self) -> TraceEvent<'static> {
+        TraceEvent::Graph(Cow::Owned(self))
+    }
+}
+
+/// A sink adapter that records what `policyc view` needs on top of `inner`'s events: the
+/// header events ([`ViewTrace::with_header`]: the `graph`, a `map`) right after `begin`, and
+/// before each `tick` a `statuses` event with the node statuses the executors reported that
+/// changed since the last tick (a node running before and not visited now is `halted`; one
+/// not visited otherwise is `idle`). Events recorded before `begin` (a world's first `pose`)
+/// are written right after the header, so `begin` stays the first line.
+pub struct ViewTrace<S: TraceSink> {
+    inner: S,
+    header: Vec<TraceEvent<'static>>,
+    early: Vec<TraceEvent<'static>>,
+    begun: bool,
+    visited: Vec<(u32, Status)>,
+    /// Nodes whose status is not idle, as last written.
+    current: BTreeMap<u32, NodeStatus>,
+}
+
+impl<S: TraceSink> ViewTrace<S> {
+    pub fn new(inner: S) -> ViewTrace<S> {
+        ViewTrace {
+            inner,
+            header: Vec::new(),
+            early: Vec::new(),
+            begun: false,
+            visited: Vec::new(),
+            current: BTreeMap::new(),
+        }
+    }
+
+    /// Write `event` right after `begin` (in the order given).
+    pub fn with_header(mut self, event: TraceEvent<'static>) -> ViewTrace<S> {
+        self.header.push(event);
+        self
+    }
+
+    pub fn inner(&self) -> &S {
+        &self.inner
+    }
+
+    pub fn into_inner(self) -> S {
+        self.inner
+    }
+
+    fn write_statuses(&mut self, tick: u64) {
+        let mut next: BTreeMap<u32, NodeStatus> = self
+            .current
+            .iter()
+            .map(|(&id, &status)| {
+                (id, if status == NodeStatus::Running { NodeStatus::Halted } else { NodeStatus::Idle })
+            })
+            .collect();
+        for &(id, status) in &self.visited {
+            next.insert(id, status.into());
+        }
+        self.visited.clear();
+        let mut set = Vec::new();
+        for (id, status) in next {
+            let before = self.current.get(&id).copied().unwrap_or(NodeStatus::Idle);
+            if status != before {
+                set.push((id, status));
+            }
+            if status == NodeStatus::Idle {
+                self.current.remove(&id);
+            } else {
+                self.current.insert(id, status);
+            }
+        }
+        if !set.is_empty() {
+            self.inner.record(&TraceEvent::Statuses { tick, set: Cow::Owned(set) });
+        }
+    }
+}
+
+impl<S: TraceSink> TraceSink for ViewTrace<S> {
+    fn enabled(&self) -> bool {
+        self.inner.enabled()
+    }
+
+    fn wants_statuses(&self) -> bool {
+        self.inner.enabled()
+    }
+
+    fn node_status(&mut self, node: u32, status: Status) {
+        self.visited.push((node, status));
+    }
+
+    fn record(&mut self, event: &TraceEvent<'_>) {
+        match event {
+            TraceEvent::Begin { .. } if !self.begun => {
+                self.begun = true;
+                self.inner.record(event);
+                for header in std::mem::take(&mut self.header) {
+                    self.inner.record(&header);
+                }
+                for early in std::mem::take(&mut self.early) {
+                    self.inner.record(&early);
+                }
+            }
+            _ if !self.begun => self.early.push(event.clone().into_owned()),
+            TraceEvent::Tick { tick, .. } => {
+                self.write_statuses(*tick);
+                self.inner.record(event);
+            }
+            _ => self.inner.record(event),
+        }
+    }
 }
 
 /// Records nothing and tells executors not to build events (benchmarks, batch runs).

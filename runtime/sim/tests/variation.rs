@@ -114,20 +114,22 @@ fn the_same_seed_twice_gives_the_same_bytes() {
 /// changed (times rounded to the microsecond, the `end` summary with failure reasons, and
 /// conditions logged in the tick a skill's effect is observed), after checking that every
 /// skill start / success / failure / cancel, every FSM transition and the last tick and time
-/// of all twelve episodes are the same as in the a5cb4f9-format traces.
+/// of all twelve episodes are the same as in the a5cb4f9-format traces; and re-recorded for
+/// trace format 2 (`begin` carries `"trace_version":2`), after checking that each trace without
+/// those 18 bytes is byte for byte the one pinned before.
 const FIXED_EPISODES: &[(&str, &str, u64, usize)] = &[
-    ("nominal", "bt", 0x399b_83ea_82bb_9a8a, 18205),
-    ("nominal", "fsm", 0xc99a_7dcb_75de_ade6, 17053),
-    ("nominal", "hfsm", 0x71c0_6bd8_785d_55aa, 18209),
-    ("battery-drain", "bt", 0xee4c_9c0c_2531_31b8, 37615),
-    ("battery-drain", "fsm", 0x9c2c_7a4c_b573_36d6, 36186),
-    ("battery-drain", "hfsm", 0xd3d2_0d8a_13cc_8290, 37619),
-    ("grasp-failure", "bt", 0x7689_f30b_593e_bd29, 19429),
-    ("grasp-failure", "fsm", 0xe6d3_9530_cf95_dbd5, 18435),
-    ("grasp-failure", "hfsm", 0xcacc_319c_970d_68a5, 19433),
-    ("cube-dropped", "bt", 0xe961_d26b_553b_406c, 21957),
-    ("cube-dropped", "fsm", 0xee3a_6eb5_a56e_1bf0, 33510),
-    ("cube-dropped", "hfsm", 0x31bb_de0e_149f_da20, 21961),
+    ("nominal", "bt", 0xf957_a0d8_1f7b_2a18, 18223),
+    ("nominal", "fsm", 0x825b_68bf_033b_73d8, 17071),
+    ("nominal", "hfsm", 0xb6dd_9741_9431_e548, 18227),
+    ("battery-drain", "bt", 0x5065_8bd6_4cf3_8222, 37633),
+    ("battery-drain", "fsm", 0xb4ec_4879_e857_896c, 36204),
+    ("battery-drain", "hfsm", 0x3b6e_a42a_cc67_5eea, 37637),
+    ("grasp-failure", "bt", 0xc60f_ff8a_c593_8eef, 19447),
+    ("grasp-failure", "fsm", 0x071b_662e_9885_a107, 18453),
+    ("grasp-failure", "hfsm", 0x55cf_4732_c642_ebd3, 19451),
+    ("cube-dropped", "bt", 0x789b_f575_1304_b30a, 21975),
+    ("cube-dropped", "fsm", 0xde64_0b9f_91c0_db32, 33528),
+    ("cube-dropped", "hfsm", 0x00c4_4af2_7048_35c6, 21979),
 ];
 
 #[test]

@@ -159,6 +159,7 @@ impl BtExecutor {
         self.stack.clear();
         self.active_leaf = None;
         self.last_leaf_gave_up = false;
+        let report = trace.wants_statuses();
         let mut visited = 0u64;
         let mut current = 0usize;
         loop {
@@ -199,6 +200,9 @@ impl BtExecutor {
                     }
                 }
             };
+            if report {
+                trace.node_status(self.tree.ir_ids[current], result);
+            }
             // Ascend: hand `result` to the parents until one continues with a next sibling.
             loop {
                 let Some(&parent) = self.stack.last() else {
@@ -219,6 +223,9 @@ impl BtExecutor {
                 // child's that stopped it.
                 self.stack.pop();
                 current = parent as usize;
+                if report {
+                    trace.node_status(self.tree.ir_ids[current], result);
+                }
             }
         }
     }

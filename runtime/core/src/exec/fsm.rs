@@ -268,6 +268,7 @@ impl FsmExecutor {
             return FsmTick::Ended(Outcome::Failure, "the FSM has no states".to_string());
         }
         let stamp = engine.tick + 1;
+        let report = trace.wants_statuses();
         let bound = 2 * self.states.len() + 4;
         for _ in 0..bound {
             let state = self.current;
@@ -280,19 +281,33 @@ impl FsmExecutor {
             }
             match self.states[state as usize].kind {
                 Kind::Success => {
-                    return FsmTick::Ended(Outcome::Success, "the FSM reached SUCCESS".to_string())
+                    if report {
+                        trace.node_status(state, Status::Success);
+                    }
+                    return FsmTick::Ended(Outcome::Success, "the FSM reached SUCCESS".to_string());
                 }
                 Kind::Failure => {
+                    if report {
+                        trace.node_status(state, Status::Failure);
+                    }
                     let reason = engine.give_up_reason().unwrap_or("a skill gave up").to_string();
                     return FsmTick::Ended(Outcome::Failure, reason);
                 }
                 Kind::Selector => match self.first_firing(state, false, engine, world) {
                     Some(index) => {
+                        if report {
+                            trace.node_status(state, Status::Success);
+                        }
                         self.record_transition(engine.tick, state, index, trace);
                         self.current = self.transitions[index].target;
                     }
                     // Nothing to run: SELECTOR stays (its Running self-loop) and looks again next tick.
-                    None => return FsmTick::Running,
+                    None => {
+                        if report {
+                            trace.node_status(state, Status::Running);
+                        }
+                        return FsmTick::Running;
+                    }
                 },
                 Kind::Skill(action) => {
                     if self.ran_at[state as usize] == stamp {
@@ -300,6 +315,9 @@ impl FsmExecutor {
                     }
                     self.ran_at[state as usize] = stamp;
                     let status = engine.tick_action(world, action, state, trace);
+                    if report {
+                        trace.node_status(state, status);
+                    }
                     if status == Status::Running {
                         return FsmTick::Running;
                     }

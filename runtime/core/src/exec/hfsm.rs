@@ -134,6 +134,7 @@ impl HfsmExecutor {
         self.stack.clear();
         self.active_leaf = None;
         self.last_leaf_gave_up = false;
+        let report = trace.wants_statuses();
         let mut current = 0u32;
         let bound = 2 * self.containers.len() + 2;
         for _ in 0..bound {
@@ -171,6 +172,9 @@ impl HfsmExecutor {
                     }
                 }
             };
+            if report {
+                trace.node_status(current, outcome);
+            }
             // Route the outcome through the parents' wiring until one enters a child.
             loop {
                 let Some((parent, position)) = self.stack.pop() else {
@@ -189,6 +193,10 @@ impl HfsmExecutor {
                         current = self.children[(parent_container.start + next) as usize];
                         break;
                     }
+                }
+                // The parent exits with `outcome`.
+                if report {
+                    trace.node_status(parent, outcome);
                 }
             }
         }
