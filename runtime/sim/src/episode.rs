@@ -33,6 +33,7 @@ use crate::Lab;
 use policyc_ir::model::Model;
 use policyc_runtime::{BindingError, Policy, RunConfig, RunSummary, Session, Step, TraceSink};
 use std::fmt;
+use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -113,11 +114,7 @@ pub fn run_episode_observed(
     trace: &mut dyn TraceSink,
     after_tick: &mut dyn FnMut(&SimWorld, u64),
 ) -> Result<EpisodeResult, EpisodeError> {
-    let started = Instant::now();
-    let mut world = SimWorld::new(lab, scenario, seed).map_err(EpisodeError::Scenario)?;
-    world.bind(model).map_err(EpisodeError::Binding)?;
-    let mut session = Session::new(policy, model, &world, config)
-        .map_err(|error| EpisodeError::Signatures { task: policy.task_name().to_string(), error })?;
+    let (mut world, mut session, started) = start(policy, model, lab, scenario, seed, config)?;
     // Bounded: `Session::step` ends the run after `config.max_ticks` ticks at the latest.
     let summary = loop {
         match session.step(&mut world, trace) {
@@ -126,6 +123,76 @@ pub fn run_episode_observed(
         }
     };
     Ok(EpisodeResult { summary, stats: world.stats(), world, wall_seconds: started.elapsed().as_secs_f64() })
+}
+
+/// A fresh world under `scenario` with `policy` bound to it, and when that began.
+fn start(
+    policy: &Policy<'_>,
+    model: &Model,
+    lab: Arc<Lab>,
+    scenario: &Scenario,
+    seed: u64,
+    config: &RunConfig,
+) -> Result<(SimWorld, Session<SimWorld>, Instant), EpisodeError> {
+    let started = Instant::now();
+    let mut world = SimWorld::new(lab, scenario, seed).map_err(EpisodeError::Scenario)?;
+    world.bind(model).map_err(EpisodeError::Binding)?;
+    let session = Session::new(policy, model, &world, config)
+        .map_err(|error| EpisodeError::Signatures { task: policy.task_name().to_string(), error })?;
+    Ok((world, session, started))
+}
+
+/// Watches an episode tick by tick ([`run_episode_watched`]): `policyc run --view` and
+/// `--serve` record the robot's pose into the trace, pace a served run and stop it on Ctrl-C.
+pub trait Observer {
+    /// Once, when the world is built and bound, before the first tick.
+    fn started(&mut self, world: &SimWorld, trace: &mut dyn TraceSink) {
+        let _ = (world, trace);
+    }
+    /// After every tick that does not end the run (`ticks` executed so far, the world advanced);
+    /// `Break` stops the run here, before the next tick.
+    fn after_tick(&mut self, world: &SimWorld, ticks: u64, trace: &mut dyn TraceSink) -> ControlFlow<()>;
+}
+
+/// How a watched episode ended.
+#[derive(Debug)]
+pub enum Watched {
+    /// The runtime ended it (goal, failure, chattering, tick limit).
+    Ended(Box<EpisodeResult>),
+    /// The observer stopped it after `ticks` ticks: there is no outcome, and the trace has no
+    /// `end` event.
+    Stopped { ticks: u64, world: Box<SimWorld>, wall_seconds: f64 },
+}
+
+/// [`run_episode`] with an [`Observer`] that sees the world before the first tick and after
+/// every tick, may record into the same trace, and may stop the run between two ticks.
+#[allow(clippy::too_many_arguments)] // run_episode's arguments plus the observer
+pub fn run_episode_watched(
+    policy: &Policy<'_>,
+    model: &Model,
+    lab: Arc<Lab>,
+    scenario: &Scenario,
+    seed: u64,
+    config: &RunConfig,
+    trace: &mut dyn TraceSink,
+    observer: &mut dyn Observer,
+) -> Result<Watched, EpisodeError> {
+    let (mut world, mut session, started) = start(policy, model, lab, scenario, seed, config)?;
+    observer.started(&world, trace);
+    // Bounded: `Session::step` ends the run after `config.max_ticks` ticks at the latest.
+    let summary = loop {
+        match session.step(&mut world, trace) {
+            Step::Ended(summary) => break summary,
+            Step::Continue(_) => {
+                if observer.after_tick(&world, session.ticks(), trace).is_break() {
+                    let (ticks, wall_seconds) = (session.ticks(), started.elapsed().as_secs_f64());
+                    return Ok(Watched::Stopped { ticks, world: Box::new(world), wall_seconds });
+                }
+            }
+        }
+    };
+    let wall_seconds = started.elapsed().as_secs_f64();
+    Ok(Watched::Ended(Box::new(EpisodeResult { summary, stats: world.stats(), world, wall_seconds })))
 }
 
 #[cfg(test)]

@@ -60,6 +60,68 @@ fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> P
     PlotError(e.to_string())
 }
 
+/// Where a map puts world coordinates: pixel `(origin[0] + x·scale, origin[1] − y·scale)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection {
+    pub origin: [f64; 2],
+    /// Pixels per metre.
+    pub scale: f64,
+}
+
+/// The lab's top view without a run — floor, walls, tables and stations with their names — as
+/// an SVG of `width × height` pixels, and where it puts world coordinates (for `policyc view`,
+/// which draws the robot, the cubes and the path over it tick by tick).
+pub fn map_svg(lab: &crate::Lab) -> Result<(String, u32, u32, Projection), PlotError> {
+    let spec = &lab.spec;
+    let (room_w, room_d) = (spec.room_size.x, spec.room_size.y);
+    let width = (room_w * SCALE + 2.0 * MARGIN).ceil() as u32;
+    let height = (room_d * SCALE + 2.0 * MARGIN).ceil() as u32;
+    let projection =
+        Projection { origin: [MARGIN + room_w / 2.0 * SCALE, MARGIN + room_d / 2.0 * SCALE], scale: SCALE };
+    let px = |x: f64, y: f64| -> (i32, i32) {
+        ((projection.origin[0] + x * SCALE).round() as i32, (projection.origin[1] - y * SCALE).round() as i32)
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        draw_room(&root, spec, &px)?;
+        root.present().map_err(draw_err)?;
+    }
+    Ok((svg, width, height, projection))
+}
+
+/// Floor, walls, tables and stations with their names.
+fn draw_room(
+    root: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    spec: &crate::spec::WorldSpec,
+    px: &dyn Fn(f64, f64) -> (i32, i32),
+) -> Result<(), PlotError> {
+    let (room_w, room_d) = (spec.room_size.x, spec.room_size.y);
+    let floor = [px(-room_w / 2.0, room_d / 2.0), px(room_w / 2.0, -room_d / 2.0)];
+    root.draw(&Rectangle::new(floor, RGBColor(248, 248, 244).filled())).map_err(draw_err)?;
+    let polygon = |corners: [crate::geometry::Point; 4]| -> Vec<(i32, i32)> {
+        corners.iter().map(|c| px(c.x, c.y)).collect()
+    };
+    for wall in spec.room_walls().iter().chain(spec.walls.iter().map(|w| &w.footprint)) {
+        root.draw(&Polygon::new(polygon(wall.corners()), RGBColor(60, 60, 60).filled())).map_err(draw_err)?;
+    }
+    let label_font = ("sans-serif", 12).into_font();
+    for s in &spec.surfaces {
+        let corners = polygon(s.footprint.corners());
+        root.draw(&Polygon::new(corners.clone(), role_colour(s.role).filled())).map_err(draw_err)?;
+        let mut outline = corners;
+        outline.push(outline[0]);
+        root.draw(&PathElement::new(outline, BLACK.stroke_width(1))).map_err(draw_err)?;
+        let (cx, cy) = px(s.footprint.center.x, s.footprint.center.y);
+        let half_height = (s.footprint.half.y * SCALE) as i32;
+        let label_y = if s.footprint.center.y > 0.0 { cy + half_height + 4 } else { cy - half_height - 16 };
+        root.draw(&Text::new(s.name.clone(), (cx - 3 * s.name.len() as i32, label_y), label_font.clone()))
+            .map_err(draw_err)?;
+    }
+    Ok(())
+}
+
 /// Render the run so far as an SVG document titled `title`.
 pub fn render_svg(world: &SimWorld, title: &str) -> Result<String, PlotError> {
     let lab = world.lab();
@@ -83,34 +145,7 @@ pub fn render_svg(world: &SimWorld, title: &str) -> Result<String, PlotError> {
         let font = ("sans-serif", 18).into_font();
         root.draw(&Text::new(title.to_string(), (MARGIN as i32, 12), font)).map_err(draw_err)?;
 
-        // Floor, walls, bodies.
-        let floor = [px(-room_w / 2.0, room_d / 2.0), px(room_w / 2.0, -room_d / 2.0)];
-        root.draw(&Rectangle::new(floor, RGBColor(248, 248, 244).filled())).map_err(draw_err)?;
-        let polygon = |corners: [crate::geometry::Point; 4]| -> Vec<(i32, i32)> {
-            corners.iter().map(|c| px(c.x, c.y)).collect()
-        };
-        for wall in spec.room_walls().iter().chain(spec.walls.iter().map(|w| &w.footprint)) {
-            root.draw(&Polygon::new(polygon(wall.corners()), RGBColor(60, 60, 60).filled()))
-                .map_err(draw_err)?;
-        }
-        let label_font = ("sans-serif", 12).into_font();
-        for s in &spec.surfaces {
-            let corners = polygon(s.footprint.corners());
-            root.draw(&Polygon::new(corners.clone(), role_colour(s.role).filled())).map_err(draw_err)?;
-            let mut outline = corners;
-            outline.push(outline[0]);
-            root.draw(&PathElement::new(outline, BLACK.stroke_width(1))).map_err(draw_err)?;
-            let (cx, cy) = px(s.footprint.center.x, s.footprint.center.y);
-            let half_height = (s.footprint.half.y * SCALE) as i32;
-            let label_y =
-                if s.footprint.center.y > 0.0 { cy + half_height + 4 } else { cy - half_height - 16 };
-            root.draw(&Text::new(
-                s.name.clone(),
-                (cx - 3 * s.name.len() as i32, label_y),
-                label_font.clone(),
-            ))
-            .map_err(draw_err)?;
-        }
+        draw_room(&root, spec, &px)?;
 
         // The path, one polyline per stretch of the same skill.
         let path = &world.recorder().path;
