@@ -73,6 +73,9 @@ enum Command {
     Diff(commands::diff::DiffArgs),
     /// Check that the BT, the FSM and the HFSM choose the same action in every valuation.
     Verify(commands::verify::VerifyArgs),
+    /// Write the page of a recorded run (`run --trace`): the policy's graph coloured tick by
+    /// tick, the lab, the conditions and the events, in one self-contained HTML file.
+    View(commands::view::ViewArgs),
     /// Run the language server on stdio (for editors).
     Lsp,
 }
@@ -93,6 +96,7 @@ fn main() -> ExitCode {
         Command::Metrics(args) => commands::metrics::run(&args, format),
         Command::Diff(args) => commands::diff::run(&args, format),
         Command::Verify(args) => commands::verify::run(&args, format),
+        Command::View(args) => commands::view::run(&args),
         Command::Lsp => lsp::run(),
     };
     match result {

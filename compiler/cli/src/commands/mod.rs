@@ -10,6 +10,7 @@ pub mod report;
 pub mod run;
 pub mod scenarios;
 pub mod verify;
+pub mod view;
 
 use crate::io::{read_source, CliError};
 use crate::render::{self, MessageFormat};

@@ -1,25 +1,32 @@
 //! `policyc run FILE --target T [--world lab|symbolic|W.toml] [--scenario S] [--seed N]
 //! [--trace OUT.jsonl] [--plot OUT.svg] [--max-time SECONDS] [--max-ticks N]
-//! [--chatter N/WINDOW|off]`: run the policy on the simulated lab (the default) or the symbolic
-//! world and print a summary.
+//! [--chatter N/WINDOW|off] [--view PAGE.html] [--serve ADDR]`: run the policy on the simulated
+//! lab (the default) or the symbolic world and print a summary. `--view` writes the run's page
+//! (`policyc view`) when it ends; `--serve` shows it live while it runs (see `view.rs`).
 //!
 //! Exit codes: 0 when the outcome is `success` (the goal holds at the end); 3 when it ran but
 //! ended otherwise (`failure`, `plan-ended-goal-false`, `tick-limit`, `chattering`,
 //! `stopped-by-emergency`); 1 for errors in the policy (including names the world does not
 //! know, and skills or conditions the world does not implement as declared: every mismatch is
-//! a diagnostic, before the first tick); 2 for usage and I/O errors.
+//! a diagnostic, before the first tick); 2 for usage and I/O errors; 130 when Ctrl-C stopped a
+//! served run (it has no outcome; `--trace` and `--view` still get what ran).
 
 use super::{analyze_for_task, expect_compiled, options, print_diagnostic_list, print_diagnostics};
 use crate::io::{read_source, write_atomically, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_runtime::{ChatterLimit, JsonlTrace, NoTrace, Policy, RunConfig, RunSummary};
-use policyc_sim::episode::{run_episode_observed, EpisodeError};
+use policyc_runtime::{ChatterLimit, Policy, RunConfig, RunSummary};
+use policyc_sim::episode::{run_episode_watched, EpisodeError, Watched};
+use policyc_view::live::Finish;
+use policyc_view::watch::SimObserver;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Exit code of a run that executed but did not reach its goal.
 pub const EXIT_RUN_FAILED: u8 = 3;
+/// Exit code of a served run stopped by Ctrl-C (128 + SIGINT, as shells report it).
+pub const EXIT_STOPPED: u8 = 130;
 
 #[derive(clap::Args, Clone)]
 pub struct RunArgs {
@@ -57,6 +64,14 @@ pub struct RunArgs {
     pub allow: Vec<Allow>,
     #[command(flatten)]
     pub chatter: ChatterArg,
+    /// Write the run's page here when it ends: the policy's graph coloured tick by tick, the
+    /// lab, the conditions and the events (the page `policyc view` makes of the trace).
+    #[arg(long, value_name = "PAGE.html")]
+    pub view: Option<PathBuf>,
+    /// Serve that page live on ADDR while the run goes on at real time (`127.0.0.1:8000`; a
+    /// PORT alone is loopback; port 0 picks a free one, printed on stderr). Ctrl-C stops the run.
+    #[arg(long, value_name = "ADDR", value_parser = super::view::parse_serve_address)]
+    pub serve: Option<SocketAddr>,
 }
 
 /// `--chatter`, shared by `run` and `batch`.
@@ -127,23 +142,25 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
         };
         let mut world = policyc_runtime::SymbolicWorld::new(model, &scenario, args.seed);
         let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS), args.chatter);
-        let mut jsonl = Vec::new();
-        let result = match args.trace {
-            Some(_) => {
-                policyc_runtime::run(&policy, model, &mut world, &config, &mut JsonlTrace::new(&mut jsonl))
-            }
-            None => policyc_runtime::run(&policy, model, &mut world, &config, &mut NoTrace),
+        let mut watch = watch(args, &policy, model, None)?;
+        let result = if watch.serving() {
+            super::view::run_symbolic_served(&policy, model, &mut world, &config, &mut watch)
+        } else {
+            policyc_runtime::run(&policy, model, &mut world, &config, watch.sink()).map(Ok)
         };
         let summary = match result {
-            Ok(summary) => summary,
+            Ok(Ok(summary)) => summary,
+            Ok(Err(ticks)) => {
+                watch.finish(Finish::Stopped)?;
+                print_stopped(ticks, None);
+                return Ok(ExitCode::from(EXIT_STOPPED));
+            }
             Err(error) => {
                 print_binding_error(&analysis, &error, format);
                 return Ok(ExitCode::from(1));
             }
         };
-        if let Some(path) = &args.trace {
-            write_atomically(path, &jsonl)?;
-        }
+        watch.finish(Finish::Ended)?;
         print_summary(&summary, None, 0.0);
         return Ok(exit_for(&summary));
     }
@@ -167,34 +184,20 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
             bar.tick();
         }
     };
-    let mut jsonl = Vec::new();
-    let episode = match args.trace {
-        Some(_) => run_episode_observed(
-            &policy,
-            model,
-            lab,
-            &scenario,
-            args.seed,
-            &config,
-            &mut JsonlTrace::new(&mut jsonl),
-            &mut live_line,
-        ),
-        None => run_episode_observed(
-            &policy,
-            model,
-            lab,
-            &scenario,
-            args.seed,
-            &config,
-            &mut NoTrace,
-            &mut live_line,
-        ),
-    };
+    let mut watch = watch(args, &policy, model, Some(&lab))?;
+    let mut observer = SimObserver::new(watch.pacer(policyc_sim::TICK), watch.stop_flag(), &mut live_line);
+    let episode =
+        run_episode_watched(&policy, model, lab, &scenario, args.seed, &config, watch.sink(), &mut observer);
     if let Some(bar) = &progress {
         bar.finish_and_clear();
     }
     let episode = match episode {
-        Ok(episode) => episode,
+        Ok(Watched::Ended(episode)) => episode,
+        Ok(Watched::Stopped { ticks, world, .. }) => {
+            watch.finish(Finish::Stopped)?;
+            print_stopped(ticks, Some(policyc_runtime::World::time(&*world)));
+            return Ok(ExitCode::from(EXIT_STOPPED));
+        }
         Err(EpisodeError::Scenario(err)) => {
             return Err(CliError(format!("scenario `{}`: {err}", args.scenario)))
         }
@@ -207,9 +210,7 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
             return Ok(ExitCode::from(1));
         }
     };
-    if let Some(path) = &args.trace {
-        write_atomically(path, &jsonl)?;
-    }
+    watch.finish(Finish::Ended)?;
     let (summary, world) = (&episode.summary, &episode.world);
     print_summary(summary, Some(&episode.stats), episode.wall_seconds);
     if let Some(path) = &args.plot {
@@ -234,6 +235,24 @@ pub fn print_binding_error(
     } else {
         print_diagnostic_list(&analysis.sources, &error.diagnostics(), format);
     }
+}
+
+/// What the run records for `--trace`, `--view` and `--serve` (nothing, at no cost, without them).
+fn watch(
+    args: &RunArgs,
+    policy: &Policy<'_>,
+    model: &policyc_ir::model::Model,
+    lab: Option<&policyc_sim::Lab>,
+) -> Result<super::view::Watch, CliError> {
+    super::view::Watch::start(args.trace.as_deref(), args.view.as_deref(), args.serve, policy, model, lab)
+}
+
+fn print_stopped(ticks: u64, time: Option<f64>) {
+    let at = time.map(|t| format!(" (sim time {t:.1} s)")).unwrap_or_default();
+    let _ = crate::io::write_output(
+        None,
+        &format!("stopped: Ctrl-C after {ticks} ticks{at}; the run has no outcome\n"),
+    );
 }
 
 fn run_config(max_ticks: u64, chatter: ChatterArg) -> RunConfig {
