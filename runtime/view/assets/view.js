@@ -58,9 +58,11 @@
     var i = lastAt(ch.t, tick);
     return i < 0 ? otherwise : ch.v[i];
   }
+  // `MoveTo` of `MoveTo(cube)#2`; '' for anything that is not one of the policy's skills
+  // (SELECTOR, an idle tick).
   function skillOf(label) {
-    var m = /^([A-Za-z0-9_]+)\(/.exec(label || '');
-    return m ? m[1] : '';
+    var m = /^([A-Za-z0-9_]+)(\(|#|$)/.exec(label || '');
+    return m && m[1] in DATA.colours ? m[1] : '';
   }
   function fmtTime(s) { return (typeof s === 'number') ? s.toFixed(1) + ' s' : ''; }
 
@@ -155,8 +157,7 @@
     return i < 0 ? null : i;
   }
   function colourOf(skill) {
-    if (skill in DATA.colours) return DATA.colours[skill];
-    return skill ? '#e377c2' : DATA.colours[''];
+    return DATA.colours[skill] || DATA.colours[''];
   }
   function skillAtPose(i) {
     var t = Math.max(0, M.poses.t[i] - 1);
@@ -223,7 +224,14 @@
     $('marks').innerHTML = marks;
   }
 
-  function drawGraph(t) {
+  // Scroll the graph panel so `el` is in view (only the panel, never the page).
+  function reveal(el) {
+    var box = el.getBoundingClientRect(), view = graphScroll.getBoundingClientRect();
+    if (box.top < view.top || box.bottom > view.bottom) graphScroll.scrollTop += (box.top + box.bottom - view.top - view.bottom) / 2;
+    if (box.left < view.left || box.right > view.right) graphScroll.scrollLeft += (box.left + box.right - view.left - view.right) / 2;
+  }
+
+  function drawGraph(t, scroll) {
     for (var id in nodeEls) {
       var code = valueAt(M.nodes[id], t, 0);
       if (code !== shown[id]) { nodeEls[id].setAttribute('data-status', STATUS[code]); shown[id] = code; }
@@ -240,6 +248,8 @@
     if (DATA.shape === 'fsm' && path.length) {
       (edgesFrom[path[0]] || []).forEach(function (e) { e.classList.add('from-current'); activeEls.push(e); });
     }
+    var leaf = nodeEls[path[path.length - 1]];
+    if (scroll && leaf) reveal(leaf);
     (M.transitions[t] || []).forEach(function (pair) {
       (edgesByPair[pair[0] + '>' + pair[1]] || []).forEach(function (e) { e.classList.add('taken'); takenEls.push(e); });
     });
@@ -315,7 +325,7 @@
     var t = Math.max(0, Math.min(cur, Math.max(M.maxTick, 0)));
     cur = t;
     drawInfo(t);
-    drawGraph(t);
+    drawGraph(t, scroll);
     drawConditions(t);
     drawEvents(t, scroll);
     if (lab) drawLab(t);
@@ -367,7 +377,10 @@
     if (li) { stop(); if (follow) follow.checked = false; setTick(+li.getAttribute('data-tick'), false); }
   });
   document.addEventListener('keydown', function (ev) {
-    if (ev.target && (ev.target.tagName === 'INPUT' && ev.target.type !== 'range' || ev.target.tagName === 'SELECT')) return;
+    // A focused control keeps its keys; the focused slider steps itself (and fires `input`).
+    var tag = ev.target && ev.target.tagName;
+    if (ev.target !== slider && (tag === 'INPUT' || tag === 'SELECT' || tag === 'BUTTON')) return;
+    if (ev.target === slider && ev.key !== ' ') return;
     if (ev.key === 'ArrowRight') { setTick(cur + (ev.shiftKey ? 10 : 1), true); ev.preventDefault(); }
     else if (ev.key === 'ArrowLeft') { setTick(cur - (ev.shiftKey ? 10 : 1), true); ev.preventDefault(); }
     else if (ev.key === ' ') { if (playing) stop(); else start(); ev.preventDefault(); }

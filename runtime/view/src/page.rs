@@ -121,7 +121,8 @@ fn page_data(trace: &Trace, mode: Mode) -> Value {
                "robot_radius": m.robot_radius, "cubes": m.cubes})
     });
     let mut colours = BTreeMap::new();
-    for node in &trace.graph.nodes {
+    let runs_a_skill = |kind: &str| matches!(kind, "action" | "step" | "alternative" | "connected");
+    for node in trace.graph.nodes.iter().filter(|n| runs_a_skill(&n.kind)) {
         if let Some(skill) = skill_of(&node.label) {
             colours.entry(skill.to_string()).or_insert_with(|| colour(Some(skill)));
         }
@@ -148,10 +149,11 @@ fn page_data(trace: &Trace, mode: Mode) -> Value {
     })
 }
 
-/// `MoveTo` of `MoveTo(cube)` or `MoveTo(cube)#2`; `None` for SELECTOR and the like.
+/// `MoveTo` of `MoveTo(cube)`, `MoveTo(cube)#2` or `Recharge` (the page's script reads it the
+/// same way).
 fn skill_of(label: &str) -> Option<&str> {
-    let open = label.find('(')?;
-    let skill = &label[..open];
+    let end = label.find(['(', '#']).unwrap_or(label.len());
+    let skill = &label[..end];
     (!skill.is_empty() && skill.chars().all(|c| c.is_alphanumeric() || c == '_')).then_some(skill)
 }
 
@@ -285,7 +287,8 @@ mod tests {
     #[test]
     fn skills_are_read_from_action_labels() {
         assert_eq!(skill_of("MoveTo(cube)#2"), Some("MoveTo"));
-        assert_eq!(skill_of("SELECTOR"), None);
+        assert_eq!(skill_of("Recharge"), Some("Recharge"));
+        assert_eq!(skill_of("Dock#2"), Some("Dock"));
         assert_eq!(skill_of("(x)"), None);
     }
 }
