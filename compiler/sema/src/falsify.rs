@@ -2,8 +2,9 @@
 //! `exclusive`), and which it makes true (`post`).
 //!
 //! Every check that reasons about effects (the chattering-order check, the property tests)
-//! uses these functions, and they delegate the rule to `policyc_ir::effects`, which the
-//! runtime's chattering detector uses too, so "undoes" means one thing everywhere.
+//! and the editor's "falsified by" hover (through [`undo_patterns`]) use these functions,
+//! and they delegate the rule to `policyc_ir::effects`, which the runtime's chattering
+//! detector uses too, so "undoes" means one thing everywhere.
 //! They are on the hot path of planning large trees, so none of them allocates except
 //! [`post_atoms`].
 //!
@@ -110,21 +111,57 @@ pub(crate) fn undo_keys_ref<'a>(
     model: &'a Model,
     action: ActionRef<'a>,
 ) -> impl Iterator<Item = (ConditionId, Option<(usize, EntityId)>)> + 'a {
-    let skill = model.skill(action.skill);
-    let deleted = skill.del.iter().map(move |del| {
-        let fixed = del.args.iter().enumerate().find_map(|(position, arg)| match *arg {
-            PatternArg::Param(i) => action.args.get(i).map(|&e| (position, e)),
-            PatternArg::Entity(e) => Some((position, e)),
-            PatternArg::Wildcard => None,
-        });
-        (del.condition, fixed)
-    });
-    let displaced = skill
-        .post
-        .iter()
-        .filter(move |post| model.condition(post.condition).exclusive)
-        .map(|post| (post.condition, None));
+    undo_patterns(model, action.skill).map(move |undo| match undo {
+        Undo::Deletes(del) => {
+            let fixed = del.args.iter().enumerate().find_map(|(position, arg)| match *arg {
+                PatternArg::Param(i) => action.args.get(i).map(|&e| (position, e)),
+                PatternArg::Entity(e) => Some((position, e)),
+                PatternArg::Wildcard => None,
+            });
+            (del.condition, fixed)
+        }
+        Undo::Displaces(post) => (post.condition, None),
+    })
+}
+
+/// One way a skill's declared effects can make atoms false: the pattern-level view of
+/// [`falsifies`], for questions about a skill or a condition rather than a ground atom (the
+/// language server's "falsified by" list). Like [`undo_keys`] these are candidates: for a
+/// ground atom, [`falsifies`] is the final word (it also applies "post wins").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Undo<'a> {
+    /// A `del` pattern: it makes the atoms it matches false.
+    Deletes(&'a AtomPattern),
+    /// A `post` atom of an `exclusive` condition: it displaces the condition's other instances.
+    Displaces(&'a AtomPattern),
+}
+
+impl<'a> Undo<'a> {
+    /// The pattern of the clause that undoes.
+    pub fn pattern(self) -> &'a AtomPattern {
+        match self {
+            Undo::Deletes(pattern) | Undo::Displaces(pattern) => pattern,
+        }
+    }
+}
+
+/// Every way `skill` can make atoms false: its `del` patterns in clause order, then its `post`
+/// atoms of `exclusive` conditions. Does not allocate.
+pub fn undo_patterns(model: &Model, skill: SkillId) -> impl Iterator<Item = Undo<'_>> + '_ {
+    let skill = model.skill(skill);
+    let deleted = skill.del.iter().map(Undo::Deletes);
+    let displaced =
+        skill.post.iter().filter(move |post| model.condition(post.condition).exclusive).map(Undo::Displaces);
     deleted.chain(displaced)
+}
+
+/// The `post` atoms through which `skill` makes instances of `condition` true, in clause order.
+pub fn achieving_posts(
+    model: &Model,
+    skill: SkillId,
+    condition: ConditionId,
+) -> impl Iterator<Item = &AtomPattern> + '_ {
+    model.skill(skill).post.iter().filter(move |post| post.condition == condition)
 }
 
 #[cfg(test)]
@@ -231,5 +268,30 @@ mod tests {
         // del ObjectAt(o, _): narrowed by its first argument, the cube.
         assert_eq!(keys, vec![(ConditionId(2), Some((0, CUBE)))]);
         assert_eq!(post_atoms(&model, &move_to_cube), vec![ground(0, &[CUBE])]);
+    }
+
+    #[test]
+    fn undo_patterns_are_the_dels_then_the_exclusive_posts() {
+        let model = domain();
+        let move_to = &model.skills[0];
+        let undoes: Vec<_> = undo_patterns(&model, SkillId(0)).collect();
+        assert_eq!(undoes, vec![Undo::Deletes(&move_to.del[0]), Undo::Displaces(&move_to.post[0])]);
+        // Pick posts InHand, which is not exclusive: only its del undoes.
+        let pick = &model.skills[1];
+        let undoes: Vec<_> = undo_patterns(&model, SkillId(1)).map(Undo::pattern).collect();
+        assert_eq!(undoes, vec![&pick.del[0]]);
+        // Every ground falsification goes through one of these patterns.
+        let pick_cube = GroundAction { skill: SkillId(1), args: vec![CUBE] };
+        let atom = ground(2, &[CUBE, DELIVERY]);
+        assert!(falsifies(&model, &pick_cube, &atom));
+        assert!(undo_patterns(&model, SkillId(1)).any(|u| u.pattern().condition == atom.condition));
+    }
+
+    #[test]
+    fn achieving_posts_are_the_posts_of_the_condition() {
+        let model = domain();
+        let posts: Vec<_> = achieving_posts(&model, SkillId(0), ConditionId(0)).collect();
+        assert_eq!(posts, vec![&model.skills[0].post[0]]);
+        assert_eq!(achieving_posts(&model, SkillId(0), ConditionId(1)).count(), 0);
     }
 }
