@@ -1,21 +1,17 @@
 //! `policyc lsp`: the language server on stdio (lsp-server + lsp-types). Thin by design: it
 //! reruns `policyc_sema::analyze` — the same front end and checks as `policyc check` — on the
-//! edited text and converts the results to LSP types; no compiler logic lives here.
+//! edited text, and answers every request with a query of `policyc_ide`, which works in bytes
+//! and knows no protocol; what is left here is the protocol.
 //!
 //! Layout: [`transport`] reads and writes the frames on stdio (a bad message gets an error
-//! response instead of ending the server), [`server`] is the event loop (documents,
-//! background analysis, dispatch),
-//! [`snapshot`] one analysed version and its conversions, [`position`] byte ↔ UTF-16, and one
-//! module per feature ([`hover`], [`navigation`], [`outline`], [`completion`], [`actions`],
-//! [`semantic_tokens`]). Definitions in the stdlib open a read-only copy ([`stdlib`]).
+//! response instead of ending the server), [`server`] is the event loop (the document store,
+//! background analysis, dispatch), [`snapshot`] one analysed version and the conversion of its
+//! diagnostics and locations, [`position`] byte ↔ UTF-16, [`handlers`] the mapping of each
+//! request to a policyc-ide query and of its answer to lsp-types ([`semantic_tokens`]: the
+//! protocol's relative encoding of tokens). Definitions in the stdlib open a read-only copy
+//! ([`stdlib`]).
 
-mod actions;
-mod completion;
-mod describe;
 mod handlers;
-mod hover;
-mod navigation;
-mod outline;
 mod position;
 mod semantic_tokens;
 mod server;

@@ -71,6 +71,7 @@ impl LineIndex {
     }
 
     /// The position just past the last character: where a whole-document edit ends.
+    #[cfg(test)]
     pub fn end(&self, text: &str) -> Position {
         self.position(text, text.len())
     }

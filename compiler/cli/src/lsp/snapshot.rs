@@ -1,6 +1,6 @@
-//! One analysed version of a document: the compiler's [`Analysis`] of its text plus what the
-//! editor needs to talk about it (a line index for UTF-16 positions, the diagnostics already
-//! converted to LSP types, and where spans in other files — the stdlib — open).
+//! One analysed version of a document: policyc-ide's [`FileAnalysis`] of its text plus what
+//! the protocol needs to talk about it (a line index for UTF-16 positions, the diagnostics
+//! already converted to LSP types, and where spans in other files — the stdlib — open).
 
 use super::position::LineIndex;
 use super::stdlib::{file_uri, StdlibDocument};
@@ -8,17 +8,18 @@ use lsp_types::{
     DiagnosticRelatedInformation, DiagnosticSeverity, DiagnosticTag, Location, NumberOrString, Position,
     Range, Uri,
 };
-use policyc_sema::{Analysis, Options, Symbol};
-use policyc_syntax::{ast, Code, Diagnostic, FileId, Severity, Span};
+use policyc_ide::{EditorDiagnostic, FileAnalysis};
+use policyc_syntax::{FileId, Severity, Span};
 
 /// An analysed document version. Immutable: requests read it while newer versions are analysed.
 #[derive(Debug)]
 pub struct Snapshot {
     pub uri: Uri,
     pub version: i32,
-    pub analysis: Analysis,
+    pub analysis: FileAnalysis,
     pub lines: LineIndex,
-    /// The analysis' diagnostics for this document, ready to publish.
+    /// The analysis' diagnostics for this document, ready to publish (in the analysis' order,
+    /// so a quick fix finds its diagnostic by index).
     pub diagnostics: Vec<lsp_types::Diagnostic>,
     pub stdlib: Option<StdlibDocument>,
 }
@@ -34,27 +35,24 @@ impl Snapshot {
         stdlib: Option<StdlibDocument>,
         read_only: bool,
     ) -> Snapshot {
-        let analysis = policyc_sema::analyze(uri.as_str(), text, &policyc_sema::Stdlib, Options::default());
+        let analysis = FileAnalysis::analyze(uri.as_str(), text);
         let lines = LineIndex::new(text);
         let mut snapshot = Snapshot { uri, version, analysis, lines, diagnostics: Vec::new(), stdlib };
         if !read_only {
-            snapshot.diagnostics =
-                snapshot.analysis.diagnostics.iter().map(|d| snapshot.lsp_diagnostic(d)).collect();
+            snapshot.diagnostics = policyc_ide::editor_diagnostics(&snapshot.analysis)
+                .iter()
+                .map(|d| snapshot.lsp_diagnostic(d))
+                .collect();
         }
         snapshot
     }
 
     pub fn text(&self) -> &str {
-        &self.analysis.sources.get(self.analysis.file).text
+        self.analysis.text()
     }
 
     pub fn file(&self) -> FileId {
-        self.analysis.file
-    }
-
-    /// The user's syntax tree (the checked file is always first).
-    pub fn ast(&self) -> Option<&ast::File> {
-        self.analysis.asts.iter().find(|(file, _)| *file == self.analysis.file).map(|(_, ast)| ast)
+        self.analysis.file()
     }
 
     /// Byte offset of a client position, clamped into the document.
@@ -64,8 +62,14 @@ impl Snapshot {
 
     /// The range of a span of this document (`None` for a span in another file).
     pub fn maybe_range(&self, span: Span) -> Option<Range> {
-        (span.file == self.analysis.file)
+        (span.file == self.file())
             .then(|| self.lines.range(self.text(), span.range().start, span.range().end))
+    }
+
+    /// The range of a span policyc-ide guarantees to be in this document; an empty range at
+    /// the start if it is not (which would be a bug there, not a reason to fail a request).
+    pub fn range(&self, span: Span) -> Range {
+        self.maybe_range(span).unwrap_or_default()
     }
 
     /// Where a span is, in this document, the stdlib copy, or another file named by path.
@@ -73,7 +77,7 @@ impl Snapshot {
         if let Some(range) = self.maybe_range(span) {
             return Some(Location::new(self.uri.clone(), range));
         }
-        let (_, source) = self.analysis.sources.iter().find(|(id, _)| *id == span.file)?;
+        let (_, source) = self.analysis.sources().iter().find(|(id, _)| *id == span.file)?;
         let uri = if source.name == policyc_sema::MOMA_NAME {
             self.stdlib.as_ref()?.uri.clone()
         } else {
@@ -87,67 +91,19 @@ impl Snapshot {
         Some(Location::new(uri, lines.range(&source.text, span.range().start, span.range().end)))
     }
 
-    /// The `use` line that brought `file` in, as a range of this document: where problems
-    /// inside the stdlib are shown, since the stdlib is not the user's document.
-    fn use_site(&self, file: FileId) -> Range {
-        let by_symbol = self
-            .analysis
-            .symbols
-            .references
+    /// An editor diagnostic as an LSP diagnostic; related places that cannot be opened (a
+    /// module named by a relative path) are left out.
+    fn lsp_diagnostic(&self, diagnostic: &EditorDiagnostic) -> lsp_types::Diagnostic {
+        let related: Vec<DiagnosticRelatedInformation> = diagnostic
+            .related
             .iter()
-            .find(|(symbol, span)| *symbol == Symbol::Module(file) && span.file == self.analysis.file);
-        let span = by_symbol.map(|(_, span)| *span).or_else(|| {
-            self.ast()?.items.iter().find_map(|item| match item {
-                ast::Item::Use(decl) => Some(decl.span),
-                _ => None,
+            .filter_map(|related| {
+                let location = self.maybe_location(related.span)?;
+                Some(DiagnosticRelatedInformation { location, message: related.message.clone() })
             })
-        });
-        match span.and_then(|span| self.maybe_range(span)) {
-            Some(range) => range,
-            None => Range::new(Position::new(0, 0), Position::new(0, 0)),
-        }
-    }
-
-    /// One compiler diagnostic as an LSP diagnostic. A diagnostic located in another file
-    /// (the stdlib) is shown at the `use` line that loads it, with the real place as related
-    /// information.
-    fn lsp_diagnostic(&self, diagnostic: &Diagnostic) -> lsp_types::Diagnostic {
-        let primary = diagnostic.primary.span;
-        let mut related = Vec::new();
-        let mut message = diagnostic.message.clone();
-        let range = match self.maybe_range(primary) {
-            Some(range) => range,
-            None => {
-                let file_name = self.analysis.sources.get(primary.file).name.clone();
-                message = format!("in {file_name}: {message}");
-                if let Some(location) = self.maybe_location(primary) {
-                    let text = if diagnostic.primary.message.is_empty() {
-                        diagnostic.message.clone()
-                    } else {
-                        diagnostic.primary.message.clone()
-                    };
-                    related.push(DiagnosticRelatedInformation { location, message: text });
-                }
-                self.use_site(primary.file)
-            }
-        };
-        if !diagnostic.primary.message.is_empty() && diagnostic.primary.message != diagnostic.message {
-            message.push_str(&format!("\n{}", diagnostic.primary.message));
-        }
-        for note in &diagnostic.notes {
-            message.push_str(&format!("\nnote: {note}"));
-        }
-        if let Some(help) = &diagnostic.help {
-            message.push_str(&format!("\nhelp: {help}"));
-        }
-        for label in &diagnostic.labels {
-            if let Some(location) = self.maybe_location(label.span) {
-                related.push(DiagnosticRelatedInformation { location, message: label.message.clone() });
-            }
-        }
-        let tags = (diagnostic.code == Code::UnusedDeclaration).then(|| vec![DiagnosticTag::UNNECESSARY]);
+            .collect();
         lsp_types::Diagnostic {
-            range,
+            range: self.range(diagnostic.span),
             severity: Some(match diagnostic.severity {
                 Severity::Error => DiagnosticSeverity::ERROR,
                 Severity::Warning => DiagnosticSeverity::WARNING,
@@ -155,35 +111,18 @@ impl Snapshot {
             code: Some(NumberOrString::String(diagnostic.code.as_str().to_string())),
             code_description: None,
             source: Some("policyc".to_string()),
-            message,
+            message: diagnostic.message.clone(),
             related_information: (!related.is_empty()).then_some(related),
-            tags,
+            tags: diagnostic.unnecessary.then(|| vec![DiagnosticTag::UNNECESSARY]),
             data: None,
         }
-    }
-
-    /// The innermost symbol (definition or reference) under byte `offset` of this document.
-    pub fn maybe_symbol_at(&self, offset: usize) -> Option<(Symbol, Span)> {
-        let symbols = &self.analysis.symbols;
-        let offset = offset as u32;
-        symbols
-            .definitions
-            .iter()
-            .chain(symbols.references.iter())
-            .filter(|(_, span)| span.file == self.analysis.file && span.start <= offset && offset <= span.end)
-            .min_by_key(|(_, span)| (span.len(), span.start))
-            .copied()
-    }
-
-    /// Where `symbol` is defined (first definition, if a duplicate was reported).
-    pub fn maybe_definition(&self, symbol: Symbol) -> Option<Span> {
-        self.analysis.symbols.definitions.iter().find(|(s, _)| *s == symbol).map(|(_, span)| *span)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use policyc_syntax::{Code, Diagnostic};
     use std::str::FromStr;
 
     fn uri() -> Uri {
@@ -216,7 +155,8 @@ mod tests {
                 .with_primary_message("second definition")
                 .with_label(Span::new(file, 0, 4), "first definition")
                 .with_help("rename one of them");
-        let converted = snapshot.lsp_diagnostic(&diagnostic);
+        let converted =
+            snapshot.lsp_diagnostic(&policyc_ide::editor_diagnostic(&snapshot.analysis, &diagnostic));
         assert_eq!(converted.range, Range::new(Position::new(0, 5), Position::new(0, 6)));
         assert_eq!(converted.code, Some(NumberOrString::String("duplicate-definition".into())));
         assert_eq!(converted.severity, Some(DiagnosticSeverity::ERROR));
@@ -232,12 +172,12 @@ mod tests {
         let stdlib = StdlibDocument::materialize();
         let stdlib_uri = stdlib.as_ref().map(|s| s.uri.as_str().to_string());
         let snapshot = Snapshot::analyze(uri(), 1, "// the domain\nuse moma\n", stdlib, false);
-        let Some(moma) = snapshot.analysis.sources.maybe_find(policyc_sema::MOMA_NAME) else {
+        let Some(moma) = snapshot.analysis.sources().maybe_find(policyc_sema::MOMA_NAME) else {
             panic!("`use moma` loads the stdlib");
         };
         let inside =
             Diagnostic::new(Code::UnusedDeclaration, "condition `Safe` is never used", Span::new(moma, 0, 4));
-        let converted = snapshot.lsp_diagnostic(&inside);
+        let converted = snapshot.lsp_diagnostic(&policyc_ide::editor_diagnostic(&snapshot.analysis, &inside));
         assert_eq!(converted.range.start.line, 1, "on the `use moma` line");
         assert_eq!(converted.range.end.line, 1);
         assert_eq!(converted.message, "in <stdlib>/moma.pol: condition `Safe` is never used");
