@@ -21,6 +21,8 @@ pub enum Emit {
     Btcpp,
     /// W3C SCXML (FSM targets only).
     Scxml,
+    /// A Python module for py_trees 2.x with `create_tree(skills, conditions)` (BT target only).
+    PyTrees,
 }
 
 #[derive(clap::Args)]

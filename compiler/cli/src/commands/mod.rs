@@ -131,7 +131,7 @@ pub fn emit(
     emit: compile::Emit,
 ) -> Result<String, CliError> {
     use compile::Emit;
-    use policyc_ir::emit::{bt as bt_emit, fsm as fsm_emit};
+    use policyc_ir::emit::{bt as bt_emit, fsm as fsm_emit, py_trees as py_trees_emit};
     let compiled = expect_compiled(analysis, task)?;
     let model = compiled.model;
     let json = |value: serde_json::Value| {
@@ -150,6 +150,7 @@ pub fn emit(
                 Ok(bt_emit::btcpp(model, &bts, &bt.task))
             }
             Emit::Scxml => unsupported("scxml"),
+            Emit::PyTrees => Ok(py_trees_emit::module(model, bt)),
         },
         Lowered::Fsm(fsm) => match emit {
             Emit::Text => Ok(fsm_emit::fsm_text(&fsm, model)),
@@ -157,6 +158,7 @@ pub fn emit(
             Emit::Json => json(fsm_emit::fsm_json(&fsm, model)),
             Emit::Scxml => Ok(fsm_emit::fsm_scxml(&fsm, model)),
             Emit::Btcpp => unsupported("btcpp"),
+            Emit::PyTrees => unsupported("py-trees"),
         },
         Lowered::Hfsm(hfsm) => match emit {
             Emit::Text => Ok(fsm_emit::hfsm_text(&hfsm, model)),
@@ -164,6 +166,7 @@ pub fn emit(
             Emit::Json => json(fsm_emit::hfsm_json(&hfsm, model)),
             Emit::Scxml => Ok(fsm_emit::hfsm_scxml(&hfsm, model)),
             Emit::Btcpp => unsupported("btcpp"),
+            Emit::PyTrees => unsupported("py-trees"),
         },
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod bt;
 pub mod fsm;
+pub mod py_trees;
 
 /// Escape for a double-quoted Graphviz id or label (a carriage return is dropped).
 pub(crate) fn dot_escape(text: &str) -> String {
