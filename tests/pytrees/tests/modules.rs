@@ -182,3 +182,35 @@ fn the_module_is_the_same_bytes_every_time() {
         assert_eq!(first.module(), second.module(), "{}", first.file);
     }
 }
+
+#[test]
+fn the_readme_example_delivers_the_cube() {
+    let Some(env) = py_trees("the_readme_example_delivers_the_cube") else { return };
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).expect("README.md");
+    let section = readme.split("\n### py_trees\n").nth(1).expect("a `### py_trees` section");
+    let code = section
+        .split("```python\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("a python block");
+    let examples = examples();
+    let fetch = examples.iter().find(|e| e.file == "fetch.pol").expect("examples/fetch.pol");
+    // As the README's comment says: the module is `fetch_tree.py` beside the script.
+    let dir = env.work.join("readme");
+    std::fs::create_dir_all(&dir).expect("readme dir");
+    std::fs::write(dir.join("fetch_tree.py"), fetch.module()).expect("fetch_tree.py");
+    std::fs::write(dir.join("example.py"), code).expect("example.py");
+    let out = std::process::Command::new(&env.python)
+        .arg("example.py")
+        .current_dir(&dir)
+        .output()
+        .expect("python runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("[o] Fallback\n    --> ObjectAt(cube, delivery)\n"), "{stdout}");
+    assert!(stdout.contains("--> MoveTo(cube)"), "the behaviours carry policyc's labels: {stdout}");
+    assert!(!stdout.contains("cancel"), "nothing is preempted in the nominal run: {stdout}");
+    // MoveTo 3 ticks, Pick 2, MoveTo 3, Place 2; each starts in the tick the one before ends.
+    assert!(stdout.ends_with("delivered after 7 ticks\n"), "{stdout}");
+}

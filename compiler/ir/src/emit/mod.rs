@@ -1,6 +1,6 @@
 //! Emitters: turn a compiled structure into text for people and tools.
 //! `bt` writes the BT target (text, dot, json, BehaviorTree.CPP XML); `fsm` the FSM targets
-//! (text, dot, json, SCXML).
+//! (text, dot, json, SCXML); `py_trees` the BT target as a Python module for py_trees 2.x.
 
 pub mod bt;
 pub mod fsm;
