@@ -6,6 +6,12 @@
 //! and cancels the one [`Skill`] object bound to that ground action. Because there is one slot,
 //! a running skill is always cancelled before another one starts, whatever the target: at most
 //! one skill runs at any instant by construction.
+//!
+//! A cancel is a request ([`Skill::cancel`], then [`Skill::poll_cancel`]): a skill that does not
+//! stop within the tick keeps the slot, *cancelling*, and the engine polls its cancel at the
+//! start of every tick until it has stopped. Meanwhile the executors tick as usual, but an
+//! action they choose waits — [`Engine::tick_action`] reports it Running without starting it —
+//! and starts on the first tick its executor still chooses it once the slot is free.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet};
@@ -18,7 +24,8 @@ use policyc_ir::model::{
 use policyc_syntax::{Code, Diagnostic, Span};
 
 use crate::chatter::{Chatter, ChatterDetector, ChatterLimit};
-use crate::skill::{ConditionFn, ParamSignature, Signature, Skill, Status, World};
+use crate::realtime::TickRate;
+use crate::skill::{CancelStatus, ConditionFn, ParamSignature, Signature, Skill, Status, World};
 use crate::trace::{merge_failures, FailureCount, Outcome, RunSummary, SkillCounts, TraceEvent, TraceSink};
 
 /// Slack when comparing world times (sums of fixed steps): a 1 s backoff at a 0.05 s step ends
@@ -462,18 +469,43 @@ pub(crate) struct RunningSkill {
     pub node: u32,
 }
 
-/// Options common to every executor.
+/// A skill whose cancel was requested and that has not stopped yet: it holds the slot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Cancelling {
+    pub action: u32,
+    pub node: u32,
+    /// The tick of the request.
+    pub requested: u64,
+}
+
+/// Options common to every executor. Build it with `..RunConfig::default()` so new options keep
+/// their defaults.
 #[derive(Clone, Debug)]
 pub struct RunConfig {
     /// The run ends with [`Outcome::TickLimit`] after this many ticks.
     pub max_ticks: u64,
     /// `None` turns the runtime chattering detector off.
     pub chatter: Option<ChatterLimit>,
+    /// Pace the ticks on the wall clock at this rate ([`crate::realtime`]); `None` (the
+    /// default) runs as fast as possible, as simulations do.
+    pub rate: Option<TickRate>,
+    /// When the run ends while a cancelled skill is still stopping, tick the world (without
+    /// the policy) up to this many more ticks for it to stop; if it has not, the summary says so
+    /// ([`crate::RunSummary::still_cancelling`]).
+    pub max_stop_ticks: u64,
 }
+
+/// [`RunConfig::max_stop_ticks`] by default.
+pub const DEFAULT_MAX_STOP_TICKS: u64 = 1_000;
 
 impl Default for RunConfig {
     fn default() -> Self {
-        RunConfig { max_ticks: 10_000, chatter: Some(ChatterLimit::default()) }
+        RunConfig {
+            max_ticks: 10_000,
+            chatter: Some(ChatterLimit::default()),
+            rate: None,
+            max_stop_ticks: DEFAULT_MAX_STOP_TICKS,
+        }
     }
 }
 
@@ -487,6 +519,9 @@ pub(crate) struct Engine<W: ?Sized> {
     atom_values: Vec<Option<bool>>,
     goal_atoms: Vec<u32>,
     running: Option<RunningSkill>,
+    /// A cancelled skill still stopping: while it is `Some`, `running` is `None` and no skill
+    /// starts.
+    cancelling: Option<Cancelling>,
     /// Whether the running skill was polled during the current tick (BT halting).
     running_polled: bool,
     pub(crate) tick: u64,
@@ -617,6 +652,7 @@ impl<W: World + ?Sized> Engine<W> {
             atom_values: vec![None; atom_count],
             goal_atoms,
             running: None,
+            cancelling: None,
             running_polled: false,
             tick: 0,
             counts: vec![SkillCounts::default(); action_count],
@@ -680,6 +716,11 @@ impl<W: World + ?Sized> Engine<W> {
         self.running
     }
 
+    /// The cancelled skill that is still stopping, if any.
+    pub(crate) fn cancelling(&self) -> Option<Cancelling> {
+        self.cancelling
+    }
+
     /// Why the last call of `action` failed, as its skill says (or its timeout).
     pub(crate) fn failure_reason(&self, action: u32) -> Option<&str> {
         match self.timeouts.get(&action) {
@@ -688,9 +729,32 @@ impl<W: World + ?Sized> Engine<W> {
         }
     }
 
-    /// Called at the start of every tick: reports conditions that changed (when tracing).
-    pub(crate) fn begin_tick(&mut self, world: &W, trace: &mut dyn TraceSink) {
+    /// Called at the start of every tick: reports conditions that changed (when tracing), then
+    /// asks a skill that is still stopping whether it has stopped (freeing the slot if so).
+    pub(crate) fn begin_tick(&mut self, world: &mut W, trace: &mut dyn TraceSink) {
         self.running_polled = false;
+        self.trace_conditions(world, trace);
+        self.poll_cancelling(world, trace);
+    }
+
+    /// Poll the cancel of the skill that is still stopping, if any: when it has stopped, the
+    /// slot is free, the chattering detector sees it end and the trace says `cancelled`.
+    pub(crate) fn poll_cancelling(&mut self, world: &mut W, trace: &mut dyn TraceSink) {
+        let Some(cancelling) = self.cancelling else { return };
+        let action = cancelling.action as usize;
+        if self.actions[action].skill.poll_cancel(world) == CancelStatus::Cancelling {
+            return;
+        }
+        self.cancelling = None;
+        self.detector_hook(world, |detector, holds| detector.on_end(cancelling.action, false, holds));
+        if trace.enabled() {
+            trace.record(&TraceEvent::Cancelled {
+                tick: self.tick,
+                action: Cow::Borrowed(&self.actions[action].label),
+                node: cancelling.node,
+                requested: cancelling.requested,
+            });
+        }
         self.trace_conditions(world, trace);
     }
 
@@ -755,7 +819,7 @@ impl<W: World + ?Sized> Engine<W> {
                         .timeout_ms
                         .is_some_and(|ms| now - since + TIME_EPSILON >= ms as f64 / 1000.0);
                 let status = if timed_out {
-                    self.time_out(world, action, node, activation.decorators, trace);
+                    self.time_out(world, action, activation.decorators, trace);
                     Status::Failure
                 } else {
                     activation.phase = Phase::Attempt { since };
@@ -782,25 +846,14 @@ impl<W: World + ?Sized> Engine<W> {
         &mut self,
         world: &mut W,
         action: u32,
-        node: u32,
         decorators: Decorators,
         trace: &mut dyn TraceSink,
     ) {
         let limit = format_duration_ms(decorators.timeout_ms.unwrap_or(0));
         let reason = format!("timed out after {limit}");
         if let Some(running) = self.running.take() {
-            let bound = &mut self.actions[running.action as usize];
-            bound.skill.cancel(world);
-            self.counts[running.action as usize].cancels += 1;
-            self.detector_hook(world, |detector, holds| detector.on_end(running.action, false, holds));
-            if trace.enabled() {
-                trace.record(&TraceEvent::SkillCancel {
-                    tick: self.tick,
-                    action: Cow::Borrowed(&self.actions[action as usize].label),
-                    node,
-                    reason: Cow::Borrowed(&reason),
-                });
-            }
+            // The attempt that timed out is the one running (`tick_action` checks it).
+            self.request_cancel(world, trace, running, Cow::Borrowed(&reason));
         }
         self.counts[action as usize].failures += 1;
         self.failure_unanswered = true;
@@ -908,6 +961,11 @@ impl<W: World + ?Sized> Engine<W> {
         if self.running != Some(wanted) {
             // Cancel first, so two skills never run at the same instant.
             self.cancel_running(world, trace, CancelReason::PreemptedBy(action));
+            if self.cancelling.is_some() {
+                // A skill is still stopping: this one waits (Running, not started) and starts on
+                // a later tick that still chooses it, once the slot is free.
+                return Status::Running;
+            }
             self.start(world, wanted, trace);
         }
         self.running_polled = true;
@@ -1012,7 +1070,7 @@ impl<W: World + ?Sized> Engine<W> {
         )
     }
 
-    /// Stop the running skill, if any.
+    /// Stop the running skill, if any (a request: see [`Engine::request_cancel`]).
     pub(crate) fn cancel_running(
         &mut self,
         world: &mut W,
@@ -1025,24 +1083,48 @@ impl<W: World + ?Sized> Engine<W> {
         if let Some(activation) = self.activations[action].as_mut() {
             activation.reset();
         }
-        self.actions[action].skill.cancel(world);
-        self.counts[action].cancels += 1;
         self.preemptions += 1;
-        self.detector_hook(world, |detector, holds| detector.on_end(running.action, false, holds));
-        if trace.enabled() {
-            let text: Cow<'_, str> = match reason {
+        let text: Cow<'_, str> = if trace.enabled() {
+            match reason {
                 CancelReason::PreemptedBy(other) => {
                     Cow::Owned(format!("preempted by {}", self.action_label(other)))
                 }
                 CancelReason::NotReached => Cow::Borrowed("halted: not reached this tick"),
                 CancelReason::Guard(guard) => Cow::Owned(format!("preempted by a connected state: {guard}")),
                 CancelReason::RunEnded => Cow::Borrowed("the run ended"),
-            };
-            trace.record(&TraceEvent::SkillCancel {
-                tick: self.tick,
-                action: Cow::Borrowed(&self.actions[action].label),
-                node: running.node,
-                reason: text,
+            }
+        } else {
+            Cow::Borrowed("")
+        };
+        self.request_cancel(world, trace, running, text);
+    }
+
+    /// Cancel `running` (already taken out of the slot): ask its skill to stop and whether it
+    /// has. Stopped at once: the trace says `skill_cancel` (as before cancels could take time).
+    /// Still stopping: the skill holds the slot as [`Cancelling`] and the trace says
+    /// `cancel_requested`; [`Engine::poll_cancelling`] frees the slot when it has stopped.
+    fn request_cancel(
+        &mut self,
+        world: &mut W,
+        trace: &mut dyn TraceSink,
+        running: RunningSkill,
+        reason: Cow<'_, str>,
+    ) {
+        let action = running.action as usize;
+        self.actions[action].skill.cancel(world);
+        self.counts[action].cancels += 1;
+        let stopped = self.actions[action].skill.poll_cancel(world) == CancelStatus::Cancelled;
+        if stopped {
+            self.detector_hook(world, |detector, holds| detector.on_end(running.action, false, holds));
+        } else {
+            self.cancelling = Some(Cancelling { action: running.action, node: running.node, requested: self.tick });
+        }
+        if trace.enabled() {
+            let (tick, action_label, node) = (self.tick, Cow::Borrowed(self.actions[action].label.as_str()), running.node);
+            trace.record(&if stopped {
+                TraceEvent::SkillCancel { tick, action: action_label, node, reason }
+            } else {
+                TraceEvent::CancelRequested { tick, action: action_label, node, reason }
             });
         }
         self.trace_conditions(world, trace);
@@ -1060,6 +1142,7 @@ impl<W: World + ?Sized> Engine<W> {
     /// executors do not mistake the new decision for the previous tick.
     pub(crate) fn restart_decision(&mut self, given_up: &[u32]) {
         self.running = None;
+        self.cancelling = None;
         self.running_polled = false;
         self.stop = None;
         self.last_give_up = None;
@@ -1107,6 +1190,8 @@ impl<W: World + ?Sized> Engine<W> {
             preemptions: self.preemptions,
             recoveries: self.recoveries,
             failures: merge_failures(&failures),
+            still_cancelling: None,
+            real_time: None,
         }
     }
 }

@@ -71,7 +71,9 @@
 
 pub mod chatter;
 mod engine;
+pub mod entities;
 mod exec;
+pub mod realtime;
 pub mod rng;
 pub mod skill;
 pub mod symbolic;
@@ -84,8 +86,16 @@ use policyc_ir::hfsm::Hfsm;
 use policyc_ir::model::{GroundAtom, Model};
 
 pub use chatter::ChatterLimit;
-pub use engine::{BindingError, Declared, Mismatch, MissingImplementations, RunConfig};
-pub use skill::{ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World};
+pub use engine::{
+    BindingError, Declared, Mismatch, MissingImplementations, RunConfig, DEFAULT_MAX_STOP_TICKS,
+};
+pub use entities::{Entities, EntitiesError, Entity};
+/// The id of one of the policy's entities, as skills and conditions receive it.
+pub use policyc_ir::model::EntityId;
+pub use realtime::{RealTimeStats, TickRate};
+pub use skill::{
+    CancelStatus, ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World,
+};
 pub use symbolic::{Scenario, ScenarioError, SymbolicWorld};
 pub use trace::{
     failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome,
@@ -93,7 +103,8 @@ pub use trace::{
 };
 pub use verify::verify_executors;
 
-use engine::{CancelReason, Catalog, Engine};
+use engine::{CancelReason, Cancelling, Catalog, Engine};
+use realtime::Pacer;
 use exec::bt::{BtExecutor, FlatBt};
 use exec::fsm::{FsmExecutor, FsmTick};
 use exec::hfsm::HfsmExecutor;
@@ -145,12 +156,18 @@ pub enum Step {
 }
 
 /// A policy bound to a world, run one tick at a time. [`run`] is the usual entry point.
+///
+/// A session, its world and its skills stay on the thread that created them (the skill and
+/// condition objects are not required to be `Send`); run one session per thread to run
+/// episodes in parallel.
 pub struct Session<W: World> {
     engine: Engine<W>,
     executor: Executor,
     target: &'static str,
     task: String,
     max_ticks: u64,
+    max_stop_ticks: u64,
+    pacer: Option<Pacer>,
     ended: bool,
 }
 
@@ -176,8 +193,15 @@ impl<W: World> Session<W> {
             target: policy.target_name(),
             task: policy.task_name().to_string(),
             max_ticks: config.max_ticks,
+            max_stop_ticks: config.max_stop_ticks,
+            pacer: config.rate.map(Pacer::new),
             ended: false,
         })
+    }
+
+    /// With a tick rate: how the ticks so far kept the wall-clock schedule.
+    pub fn real_time(&self) -> Option<RealTimeStats> {
+        self.pacer.as_ref().map(Pacer::stats)
     }
 
     /// Ticks executed so far.
@@ -202,12 +226,21 @@ impl<W: World> Session<W> {
         }
     }
 
-    /// Execute one tick, then advance the world (unless the run ended on this tick).
+    /// Execute one tick, then advance the world (unless the run ended on this tick). With a
+    /// tick rate, first wait until the tick is due.
+    ///
+    /// When the run ends while a cancelled skill is still stopping, this call goes on ticking
+    /// the world — advancing it and polling the cancel, without the policy — until the skill has
+    /// stopped or [`RunConfig::max_stop_ticks`] have passed, so a run never ends with the robot
+    /// still moving without saying so ([`RunSummary::still_cancelling`]).
     pub fn step(&mut self, world: &mut W, trace: &mut dyn TraceSink) -> Step {
         if self.ended {
             let summary =
                 self.engine.summary(world, self.target, Outcome::Failure, "the run has ended".to_string());
             return Step::Ended(summary);
+        }
+        if let Some(pacer) = &mut self.pacer {
+            pacer.before_tick();
         }
         if self.engine.tick == 0 && trace.enabled() {
             trace.record(&TraceEvent::Begin {
@@ -269,14 +302,47 @@ impl<W: World> Session<W> {
                 self.ended = true;
                 self.engine.cancel_running(world, trace, CancelReason::RunEnded);
                 self.engine.tick = executed;
-                let (outcome, reason) = final_outcome(outcome, reason, self.engine.goal_holds(world), world);
-                let summary = self.engine.summary(world, self.target, outcome, reason);
+                let unstopped = self.wait_for_stop(world, trace);
+                if let Some(pacer) = &mut self.pacer {
+                    pacer.finish();
+                }
+                let (outcome, mut reason) =
+                    final_outcome(outcome, reason, self.engine.goal_holds(world), world);
+                if let Some(cancelling) = unstopped {
+                    reason = format!(
+                        "{reason}; {} had still not stopped {} ticks after its cancel at tick {}",
+                        self.engine.action_label(cancelling.action),
+                        self.engine.tick - cancelling.requested,
+                        cancelling.requested
+                    );
+                }
+                let mut summary = self.engine.summary(world, self.target, outcome, reason);
+                summary.still_cancelling =
+                    unstopped.map(|cancelling| self.engine.action_label(cancelling.action).to_string());
+                summary.real_time = self.real_time();
                 if trace.enabled() {
                     trace.record(&TraceEvent::End { summary: std::borrow::Cow::Borrowed(&summary) });
                 }
                 Step::Ended(summary)
             }
         }
+    }
+}
+
+impl<W: World> Session<W> {
+    /// The run has ended: tick the world alone while a cancelled skill is still stopping, at
+    /// most `max_stop_ticks` ticks. Returns the skill if it has not stopped by then.
+    fn wait_for_stop(&mut self, world: &mut W, trace: &mut dyn TraceSink) -> Option<Cancelling> {
+        for _ in 0..self.max_stop_ticks {
+            self.engine.cancelling()?;
+            world.advance();
+            if let Some(pacer) = &mut self.pacer {
+                pacer.before_tick();
+            }
+            self.engine.begin_tick(world, trace);
+            self.engine.tick += 1;
+        }
+        self.engine.cancelling()
     }
 }
 

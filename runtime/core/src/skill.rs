@@ -11,29 +11,67 @@ use std::fmt;
 
 use policyc_ir::model::EntityId;
 
-/// What a running skill reports when polled.
+/// What a running skill reports when polled (and what a BT node or HFSM container returns).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Status {
+    /// Not finished: poll again next tick.
     Running,
+    /// Finished and achieved what it was for.
     Success,
+    /// Finished without achieving it ([`Skill::failure_reason`] says why).
     Failure,
 }
 
+/// What a skill reports while it stops after [`Skill::cancel`] ([`Skill::poll_cancel`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CancelStatus {
+    /// Still stopping (the base is braking, the ROS action has not confirmed its cancel yet):
+    /// the engine asks again on the next tick, and starts no other skill meanwhile.
+    Cancelling,
+    /// Stopped: the world is consistent and another skill may start.
+    Cancelled,
+}
+
 /// An asynchronous skill: started with ground arguments, polled once per tick, cancellable.
+///
+/// Every method is called on the thread that runs the policy ([`crate::run`] or
+/// [`crate::Session::step`]), inside a tick, and should return quickly: a skill that talks to a
+/// robot sends its goal in `start` and looks at the driver's state in `poll`; it never blocks
+/// waiting for the robot (a blocking call stretches the tick; with a tick rate it is reported as
+/// an overrun, see [`crate::TickRate`]).
+///
+/// Cancelling is a request: [`Skill::cancel`] asks the skill to stop and [`Skill::poll_cancel`]
+/// says whether it has. The engine calls `poll_cancel` right after `cancel`, in the same tick,
+/// and then once at the start of every later tick until it answers
+/// [`CancelStatus::Cancelled`]; until then no other skill starts (one skill at a time holds
+/// through slow cancels). A skill that stops inside `cancel` keeps the default `poll_cancel`.
 pub trait Skill<W: ?Sized> {
-    /// Begin executing with ground arguments (entity ids of the policy's model).
+    /// Begin executing with ground arguments (entity ids of the policy's model; a world that
+    /// wants names, types or its own data for them looks them up in an
+    /// [`crate::Entities`] table it built from the same model).
     fn start(&mut self, world: &mut W, args: &[EntityId]);
     /// Advance by one tick and report progress. Called only between `start` and the end.
     fn poll(&mut self, world: &mut W) -> Status;
-    /// Stop at once, leaving the world consistent (a preempted MoveTo stops the base).
+    /// Stop, leaving the world consistent (a preempted MoveTo stops the base). A skill that
+    /// cannot stop at once starts stopping here and reports progress from
+    /// [`Skill::poll_cancel`]. Not called again until the skill has been started again.
     fn cancel(&mut self, world: &mut W);
+    /// After [`Skill::cancel`]: has the skill stopped? Called in the tick of the cancel and then
+    /// once per tick (before the executor runs) until it returns [`CancelStatus::Cancelled`].
+    /// Default: `Cancelled`, for a skill that stops inside `cancel`.
+    fn poll_cancel(&mut self, world: &mut W) -> CancelStatus {
+        let _ = world;
+        CancelStatus::Cancelled
+    }
     /// Why the last `poll` returned `Failure` ("path blocked", "grasp slipped").
     fn failure_reason(&self) -> Option<&str> {
         None
     }
 }
 
-/// A condition implementation: does `name(args)` hold in the world now?
+/// A condition implementation: does `name(args)` hold in the world now? Read whenever an
+/// executor evaluates the condition (possibly several times a tick), on the thread that runs
+/// the policy; it only reads the world.
 pub type ConditionFn<W> = Box<dyn Fn(&W, &[EntityId]) -> bool>;
 
 /// One parameter of a world's skill or condition: its name (for messages) and its kind, in the

@@ -6,7 +6,9 @@
 //!
 //! One JSON object per line, tagged by `"event"`: `begin` (`target`, `task`), `condition`
 //! (`tick`, `atom`, `value`), `skill_start` / `skill_success` (`tick`, `action`, `node`),
-//! `skill_failure` / `skill_cancel` (the same plus `reason`), `transition` (`tick`, `from`,
+//! `skill_failure` / `skill_cancel` (the same plus `reason`), `cancel_requested` (the same as
+//! `skill_cancel`) and `cancelled` (`tick`, `action`, `node`, `requested`: the tick of the
+//! request), `transition` (`tick`, `from`,
 //! `to`, `label`), `retry` (`tick`, `action`, `node`, `attempt` — the attempt that comes next —,
 //! `attempts` — how many the skill's `retry` allows in all —, `wait` in seconds), `give_up`
 //! (`tick`, `action`, `node`, `attempts`, `reason`: the skill's last failure reason), `tick`
@@ -16,6 +18,15 @@
 //! [`Outcome`] names, `success`, `failure`, `plan-ended-goal-false`, `tick-limit`,
 //! `chattering`, `stopped-by-emergency`, spelled as `policyc run` and batch records spell them;
 //! its `failures` list `{skill, reason, count}` per ground action and reason, sorted.
+//!
+//! A cancel is one `skill_cancel` when the skill stops within the tick (every skill that keeps
+//! the default [`crate::Skill::poll_cancel`]), or a `cancel_requested` … `cancelled` pair when
+//! it takes time; in between no `skill_start` occurs (one skill at a time holds through slow
+//! cancels). A run that ends while a skill is stopping waits for its `cancelled` (see
+//! [`crate::RunConfig::max_stop_ticks`]) before `end`.
+//!
+//! The wall-clock measurements of a paced run ([`RunSummary::real_time`]) are not written into
+//! the trace, so a paced run's trace has the same bytes as the unpaced run's.
 //!
 //! Events borrow the labels the executor computed once when it bound the policy, so recording
 //! costs no allocation in the executor; a sink that is not [`TraceSink::enabled`] costs nothing
@@ -62,12 +73,31 @@ pub enum TraceEvent<'a> {
         node: u32,
         reason: Cow<'a, str>,
     },
-    /// A running skill was stopped by the executor (preempted, halted, or the run ended).
+    /// A running skill was cancelled by the executor (preempted, halted, timed out, or the run
+    /// ended) and stopped within the tick: the one event of a cancel that takes no time, which
+    /// every skill's cancel was before cancels could take time. `reason` says why.
     SkillCancel {
         tick: u64,
         action: Cow<'a, str>,
         node: u32,
         reason: Cow<'a, str>,
+    },
+    /// A running skill was cancelled (for `reason`, as in [`TraceEvent::SkillCancel`]) but did
+    /// not stop within the tick ([`crate::CancelStatus::Cancelling`]): it keeps the one skill
+    /// slot, and no skill starts until its [`TraceEvent::Cancelled`].
+    CancelRequested {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+        reason: Cow<'a, str>,
+    },
+    /// A skill whose cancel was requested at tick `requested` has stopped: the slot is free
+    /// (a skill the executor chose meanwhile can start in this tick).
+    Cancelled {
+        tick: u64,
+        action: Cow<'a, str>,
+        node: u32,
+        requested: u64,
     },
     /// A skill with `retry` failed with attempts left: the next attempt starts after `wait`
     /// seconds of world time (its `backoff`), unless the policy moves elsewhere first.
@@ -138,6 +168,12 @@ impl TraceEvent<'_> {
             TraceEvent::SkillCancel { tick, action, node, reason } => {
                 TraceEvent::SkillCancel { tick, action: own(action), node, reason: own(reason) }
             }
+            TraceEvent::CancelRequested { tick, action, node, reason } => {
+                TraceEvent::CancelRequested { tick, action: own(action), node, reason: own(reason) }
+            }
+            TraceEvent::Cancelled { tick, action, node, requested } => {
+                TraceEvent::Cancelled { tick, action: own(action), node, requested }
+            }
             TraceEvent::Retry { tick, action, node, attempt, attempts, wait } => {
                 TraceEvent::Retry { tick, action: own(action), node, attempt, attempts, wait }
             }
@@ -203,7 +239,8 @@ impl MemoryTrace {
             .collect()
     }
 
-    /// `(tick, event name, action)` of every skill event, for readable assertions.
+    /// `(tick, event name, action)` of every skill event, for readable assertions: `start`,
+    /// `success`, `failure`, `cancel` (stopped at once), `cancel_requested`, `cancelled`.
     pub fn skill_events(&self) -> Vec<(u64, &'static str, String)> {
         self.events
             .iter()
@@ -212,6 +249,10 @@ impl MemoryTrace {
                 TraceEvent::SkillSuccess { tick, action, .. } => Some((*tick, "success", action.to_string())),
                 TraceEvent::SkillFailure { tick, action, .. } => Some((*tick, "failure", action.to_string())),
                 TraceEvent::SkillCancel { tick, action, .. } => Some((*tick, "cancel", action.to_string())),
+                TraceEvent::CancelRequested { tick, action, .. } => {
+                    Some((*tick, "cancel_requested", action.to_string()))
+                }
+                TraceEvent::Cancelled { tick, action, .. } => Some((*tick, "cancelled", action.to_string())),
                 _ => None,
             })
             .collect()
@@ -410,6 +451,15 @@ pub struct RunSummary {
     pub recoveries: u64,
     /// Why skills failed: one entry per (ground action, reason), sorted ([`merge_failures`]).
     pub failures: Vec<FailureCount>,
+    /// The ground action of a cancelled skill that had still not stopped when the run ended,
+    /// [`crate::RunConfig::max_stop_ticks`] after the run's last policy tick (the reason says
+    /// so too). Written into the trace only when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub still_cancelling: Option<String>,
+    /// How a paced run ([`crate::RunConfig::rate`]) kept its wall-clock schedule. Not
+    /// serialised: it differs from run to run, and the trace stays byte-identical.
+    #[serde(skip)]
+    pub real_time: Option<crate::realtime::RealTimeStats>,
 }
 
 impl RunSummary {

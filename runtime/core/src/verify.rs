@@ -104,7 +104,7 @@ fn bind<E>(
     let mut catalog = Catalog::default();
     let executor = build(&mut catalog);
     let give_up_actions = leaves.give_ups.iter().map(|action| catalog.maybe_action_index(action)).collect();
-    let config = RunConfig { max_ticks: u64::MAX, chatter: None };
+    let config = RunConfig { max_ticks: u64::MAX, chatter: None, ..RunConfig::default() };
     let engine = Engine::bind(model, catalog, &[], world, &config)?;
     Ok(Bound { engine, executor, give_up_actions })
 }

@@ -73,7 +73,7 @@ fn the_sequential_fsm_of_the_chattering_example_does_not_reach_the_goal() {
 fn without_the_detector_the_chattering_example_runs_into_the_tick_limit() {
     let cases = examples(true);
     let case = &cases[0];
-    let config = RunConfig { max_ticks: 300, chatter: None };
+    let config = RunConfig { max_ticks: 300, chatter: None, ..RunConfig::default() };
     let run = case.run("bt", "", 0, &config);
     assert_eq!(run.summary.outcome, Outcome::TickLimit);
     assert_eq!(run.summary.ticks, 300);
