@@ -27,16 +27,7 @@ pub struct TickRate(f64);
 impl TickRate {
     /// `hz` ticks per second, or why it is not a rate.
     pub fn new(hz: f64) -> Result<TickRate, String> {
-        if !hz.is_finite() || hz <= 0.0 {
-            return Err(format!("{hz} is not a tick rate: give a positive, finite number of ticks per second"));
-        }
-        if hz > MAX_RATE_HZ {
-            return Err(format!(
-                "{hz} Hz is too fast to pace on the wall clock: the rate is at most {MAX_RATE_HZ} Hz \
-                 (leave the rate out to run as fast as possible)"
-            ));
-        }
-        Ok(TickRate(hz))
+        Self::check(hz).map_err(|why| format!("{hz} is not a tick rate: {why}"))
     }
 
     /// Parse `--rate HZ`: a number of ticks per second such as `10` or `2.5`.
@@ -44,7 +35,20 @@ impl TickRate {
         let hz: f64 = text.trim().parse().map_err(|_| {
             format!("`{text}` is not a tick rate: give a number of ticks per second, e.g. `--rate 10`")
         })?;
-        TickRate::new(hz).map_err(|message| format!("`{text}`: {message}"))
+        Self::check(hz).map_err(|why| format!("`{text}` is not a tick rate: {why}"))
+    }
+
+    fn check(hz: f64) -> Result<TickRate, String> {
+        if !hz.is_finite() || hz <= 0.0 {
+            return Err("give a positive, finite number of ticks per second".to_string());
+        }
+        if hz > MAX_RATE_HZ {
+            return Err(format!(
+                "at most {MAX_RATE_HZ} ticks per second can be paced on the wall clock (leave the rate \
+                 out to run as fast as possible)"
+            ));
+        }
+        Ok(TickRate(hz))
     }
 
     /// Ticks per second.

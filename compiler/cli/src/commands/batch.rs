@@ -159,7 +159,7 @@ pub fn run(args: &BatchArgs, format: MessageFormat) -> Result<ExitCode, CliError
     let batch_episodes = k;
 
     let max_ticks = (args.max_time / policyc_sim::TICK).ceil().max(1.0) as u64;
-    let config = RunConfig { max_ticks, chatter: args.chatter.limit.0 };
+    let config = RunConfig { max_ticks, chatter: args.chatter.limit.0, ..RunConfig::default() };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()

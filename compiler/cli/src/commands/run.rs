@@ -1,7 +1,8 @@
 //! `policyc run FILE --target T [--world lab|symbolic|W.toml] [--scenario S] [--seed N]
 //! [--trace OUT.jsonl] [--plot OUT.svg] [--max-time SECONDS] [--max-ticks N]
-//! [--chatter N/WINDOW|off]`: run the policy on the simulated lab (the default) or the symbolic
-//! world and print a summary.
+//! [--chatter N/WINDOW|off] [--rate HZ]`: run the policy on the simulated lab (the default) or
+//! the symbolic world and print a summary. `--rate` paces the ticks on the wall clock and
+//! reports ticks that overran their period.
 //!
 //! Exit codes: 0 when the outcome is `success` (the goal holds at the end); 3 when it ran but
 //! ended otherwise (`failure`, `plan-ended-goal-false`, `tick-limit`, `chattering`,
@@ -14,7 +15,7 @@ use crate::io::{read_source, write_atomically, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
 use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
-use policyc_runtime::{ChatterLimit, JsonlTrace, NoTrace, Policy, RunConfig, RunSummary};
+use policyc_runtime::{ChatterLimit, JsonlTrace, NoTrace, Policy, RunConfig, RunSummary, TickRate};
 use policyc_sim::episode::{run_episode_observed, EpisodeError};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -58,6 +59,10 @@ pub struct RunArgs {
     pub allow: Vec<Allow>,
     #[command(flatten)]
     pub chatter: ChatterArg,
+    /// Pace the ticks on the wall clock at HZ ticks per second (a real robot's control rate);
+    /// ticks that overrun their period are counted and reported. Default: as fast as possible.
+    #[arg(long, value_name = "HZ", value_parser = TickRate::parse)]
+    pub rate: Option<TickRate>,
 }
 
 /// `--chatter`, shared by `run` and `batch`.
@@ -142,7 +147,7 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
                 .map_err(|err| CliError(format!("{}: {err}", path.display())))?
         };
         let mut world = policyc_runtime::SymbolicWorld::new(model, &scenario, args.seed);
-        let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS), args.chatter);
+        let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS), args.chatter, args.rate);
         let mut jsonl = Vec::new();
         let result = match args.trace {
             Some(_) => {
@@ -169,7 +174,7 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
     let max_ticks = args.max_ticks.unwrap_or_else(|| {
         (args.max_time.unwrap_or(DEFAULT_MAX_TIME) / policyc_sim::TICK).ceil().max(1.0) as u64
     });
-    let config = run_config(max_ticks, args.chatter);
+    let config = run_config(max_ticks, args.chatter, args.rate);
     let progress = progress_bar();
     let mut live_line = |world: &policyc_sim::SimWorld, tick: u64| {
         if let Some(bar) = progress.as_ref().filter(|_| tick.is_multiple_of(10)) {
@@ -251,8 +256,8 @@ pub fn print_binding_error(
     }
 }
 
-fn run_config(max_ticks: u64, chatter: ChatterArg) -> RunConfig {
-    RunConfig { max_ticks, chatter: chatter.limit.0 }
+fn run_config(max_ticks: u64, chatter: ChatterArg, rate: Option<TickRate>) -> RunConfig {
+    RunConfig { max_ticks, chatter: chatter.limit.0, rate, ..RunConfig::default() }
 }
 
 fn exit_for(summary: &RunSummary) -> ExitCode {
@@ -328,6 +333,9 @@ fn print_summary(summary: &RunSummary, stats: Option<&policyc_sim::RunStats>, wa
             }
         }
         None => out += &format!("ticks: {}\n", summary.ticks),
+    }
+    if let Some(real_time) = &summary.real_time {
+        out += &format!("real time: {real_time}\n");
     }
     out += &format!(
         "skills: {} started, {} failed, {} preempted, {} recoveries\n",
