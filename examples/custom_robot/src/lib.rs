@@ -50,10 +50,15 @@ pub const LOWER_TICKS: u32 = 8;
 
 /// `warehouse.pol` compiled to every target.
 pub struct Compiled {
+    /// The typed model: entity ids, ground actions and atoms refer to it.
     pub model: Model,
+    /// The planner's behaviour tree (`--target bt`).
     pub bt: Bt,
+    /// The fault-tolerant FSM lowered from it (`--target fsm`).
     pub fsm: Fsm,
+    /// The sequential FSM (`--target seq-fsm`).
     pub seq_fsm: Fsm,
+    /// The hierarchical FSM (`--target hfsm`).
     pub hfsm: Hfsm,
 }
 
@@ -113,8 +118,11 @@ pub struct Spot {
 /// The robot's base: where it is, how fast it goes, and how fast it is told to go.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Base {
+    /// Metres from the charger.
     pub x: f64,
+    /// m/s along the aisle (negative: toward the charger).
     pub speed: f64,
+    /// The speed a skill asks for; `advance` moves `speed` toward it by [`SPEED_STEP`].
     pub command: f64,
     /// Standing still with no drive under way. A drive that has just stopped at its goal parks
     /// the base when its skill sees the arrival, so `At` turns true in the tick `Drive`
@@ -127,7 +135,9 @@ pub struct Base {
 pub struct Setup {
     /// Each place and tote of the policy, by name, with its position.
     pub map: Vec<(String, f64)>,
+    /// Where the base starts, m.
     pub start_x: f64,
+    /// The battery level at the start, 0 to 1.
     pub battery: f64,
     /// The first this many lifts find the tote misaligned and fail.
     pub misaligned_lifts: u32,
@@ -148,13 +158,19 @@ impl Default for Setup {
 /// The warehouse robot, as the runtime sees it: its state, and a table of the policy's
 /// entities with the world's [`Spot`] for each.
 pub struct Warehouse {
+    /// The policy's entities, with where each is ([`Spot`]).
     pub entities: Entities<Spot>,
+    /// The robot's base.
     pub base: Base,
+    /// The battery level, 0 to 1.
     pub battery: f64,
     /// The battery monitor says "charge me" (below [`LOW_BATTERY`] until [`FULL_BATTERY`]).
     pub needs_charge: bool,
+    /// The tote on the forks.
     pub holding: Option<EntityId>,
+    /// Lifts still to fail (from [`Setup::misaligned_lifts`]).
     pub misaligned_lifts: u32,
+    /// Ticks so far: the robot's clock is `tick × TICK`.
     pub tick: u64,
 }
 
@@ -434,7 +450,9 @@ impl World for Warehouse {
     fn maybe_condition(&self, name: &str) -> Option<ConditionFn<Self>> {
         match name {
             "At" => Some(Box::new(|w: &Warehouse, args: &[EntityId]| args.first().is_some_and(|&p| w.at(p)))),
-            "Holding" => Some(Box::new(|w: &Warehouse, args: &[EntityId]| w.holding.is_some() && w.holding == args.first().copied())),
+            "Holding" => Some(Box::new(|w: &Warehouse, args: &[EntityId]| {
+                w.holding.is_some() && w.holding == args.first().copied()
+            })),
             "ToteAt" => Some(Box::new(|w: &Warehouse, args: &[EntityId]| match args {
                 [tote, place] => match (w.entities.get(*tote), w.entities.get(*place)) {
                     (Some(t), Some(p)) => !t.data.carried && (t.data.x - p.data.x).abs() < TOLERANCE,

@@ -46,7 +46,12 @@ fn try_main() -> Result<ExitCode, String> {
         println!("{tick:>5}  {event:<16} {action}");
     }
     println!("outcome: {} — {}", summary.outcome, summary.reason);
-    println!("ticks: {} ({:.1} s of the robot's time), battery {:.0}%", summary.ticks, summary.time, world.battery * 100.0);
+    println!(
+        "ticks: {} ({:.1} s of the robot's time), battery {:.0}%",
+        summary.ticks,
+        summary.time,
+        world.battery * 100.0
+    );
     if let Some(real_time) = summary.real_time {
         println!("real time: {real_time}");
     }

@@ -2,7 +2,7 @@
 //! recovered, how a battery drop preempts a drive whose base needs 5 ticks to brake, and the
 //! errors a user meets before the first tick.
 
-use policyc_example_custom_robot::{compile, run, Compiled, SetupError, Setup, POLICY};
+use policyc_example_custom_robot::{compile, run, Compiled, Setup, SetupError, POLICY};
 use policyc_runtime::{JsonlTrace, MemoryTrace, Outcome, RunConfig, TickRate, TraceEvent};
 
 const TARGETS: [&str; 4] = ["bt", "fsm", "seq-fsm", "hfsm"];
@@ -11,7 +11,11 @@ fn compiled() -> Compiled {
     compile("warehouse.pol", POLICY).unwrap_or_else(|errors| panic!("{errors}"))
 }
 
-fn run_traced(compiled: &Compiled, target: &str, setup: &Setup) -> (policyc_runtime::RunSummary, MemoryTrace) {
+fn run_traced(
+    compiled: &Compiled,
+    target: &str,
+    setup: &Setup,
+) -> (policyc_runtime::RunSummary, MemoryTrace) {
     let mut trace = MemoryTrace::default();
     let (summary, _) = run(compiled, target, setup, &RunConfig::default(), &mut trace)
         .unwrap_or_else(|error| panic!("{target}: {error}"));
@@ -50,7 +54,8 @@ fn a_misaligned_tote_is_lifted_again_after_the_backoff_on_every_target() {
         // `retry 1, backoff 1s`: the second lift starts 1 s (10 ticks) after the failure.
         let events = trace.skill_events();
         let failed = events.iter().find(|e| e.1 == "failure").expect("the lift failed").0;
-        let lifts: Vec<u64> = events.iter().filter(|e| e.1 == "start" && e.2 == "Lift(tote7)").map(|e| e.0).collect();
+        let lifts: Vec<u64> =
+            events.iter().filter(|e| e.1 == "start" && e.2 == "Lift(tote7)").map(|e| e.0).collect();
         assert_eq!(lifts[1], failed + 10, "{target}: {events:?}");
         assert!(trace.events.iter().any(|e| matches!(e, TraceEvent::Retry { attempt: 2, .. })), "{target}");
     }
@@ -68,7 +73,11 @@ fn a_tote_that_stays_misaligned_makes_the_run_give_up_with_the_reason() {
         // The tree-shaped targets and the FSM name the attempts; the sequential FSM says it
         // has no recovery.
         if target != "seq-fsm" {
-            assert!(summary.reason.contains("Lift(tote7) failed all 2 attempts"), "{target}: {}", summary.reason);
+            assert!(
+                summary.reason.contains("Lift(tote7) failed all 2 attempts"),
+                "{target}: {}",
+                summary.reason
+            );
         }
     }
 }
@@ -83,7 +92,14 @@ fn a_low_battery_preempts_the_drive_and_charging_waits_for_the_base_to_stop() {
         assert_eq!(summary.outcome, Outcome::Success, "{target}: {}", summary.reason);
         assert_eq!(
             trace.skill_starts(),
-            ["Drive(tote7)", "Lift(tote7)", "Drive(packing)", "Charge", "Drive(packing)", "Lower(tote7, packing)"],
+            [
+                "Drive(tote7)",
+                "Lift(tote7)",
+                "Drive(packing)",
+                "Charge",
+                "Drive(packing)",
+                "Lower(tote7, packing)"
+            ],
             "{target}"
         );
         let events = trace.skill_events();
@@ -156,4 +172,3 @@ fn what_the_robot_lacks_is_refused_before_the_first_tick() {
     let error = compile("broken.pol", "task Deliver {\n    goal Nowhere(tote7)\n}\n").err().expect("errors");
     assert!(error.starts_with("broken.pol:2:"), "{error}");
 }
-

@@ -842,13 +842,7 @@ impl<W: World + ?Sized> Engine<W> {
     }
 
     /// An attempt of `action` ran past its `timeout`: cancel it, and count it as a failure.
-    fn time_out(
-        &mut self,
-        world: &mut W,
-        action: u32,
-        decorators: Decorators,
-        trace: &mut dyn TraceSink,
-    ) {
+    fn time_out(&mut self, world: &mut W, action: u32, decorators: Decorators, trace: &mut dyn TraceSink) {
         let limit = format_duration_ms(decorators.timeout_ms.unwrap_or(0));
         let reason = format!("timed out after {limit}");
         if let Some(running) = self.running.take() {
@@ -1117,10 +1111,12 @@ impl<W: World + ?Sized> Engine<W> {
         if stopped {
             self.detector_hook(world, |detector, holds| detector.on_end(running.action, false, holds));
         } else {
-            self.cancelling = Some(Cancelling { action: running.action, node: running.node, requested: self.tick });
+            self.cancelling =
+                Some(Cancelling { action: running.action, node: running.node, requested: self.tick });
         }
         if trace.enabled() {
-            let (tick, action_label, node) = (self.tick, Cow::Borrowed(self.actions[action].label.as_str()), running.node);
+            let (tick, action_label, node) =
+                (self.tick, Cow::Borrowed(self.actions[action].label.as_str()), running.node);
             trace.record(&if stopped {
                 TraceEvent::SkillCancel { tick, action: action_label, node, reason }
             } else {

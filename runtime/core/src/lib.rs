@@ -44,11 +44,28 @@
 //!
 //! For benchmarks and live displays, [`Session`] runs one tick at a time.
 //!
-//! Within a tick: condition changes are traced, the executor runs (starting, polling and
+//! Within a tick: condition changes are traced and a cancelled skill that is still stopping is
+//! asked whether it has ([`Skill::poll_cancel`]); the executor runs (starting, polling and
 //! cancelling skills through the engine's single slot: a skill is always cancelled before
-//! another starts, so two skills never run at once), the end conditions are checked, then the
+//! another starts, so two skills never run at once); the end conditions are checked; then the
 //! world advances one tick. The same policy, world, scenario and seed give a byte-identical
 //! trace.
+//!
+//! # Cancels that take time, real-time runs, your own world
+//!
+//! A cancel is a request: a skill that cannot stop at once answers
+//! [`CancelStatus::Cancelling`] and keeps the slot until it has stopped. The executors keep
+//! ticking meanwhile; the action they choose waits (reported Running, not started) and starts
+//! in the first tick the slot is free if it is still chosen. The trace says `skill_cancel` for
+//! a cancel that takes no time and `cancel_requested` … `cancelled` for one that does. A run
+//! that ends while a skill stops ticks the world alone until it has stopped, at most
+//! [`RunConfig::max_stop_ticks`] ticks ([`RunSummary::still_cancelling`] otherwise).
+//!
+//! [`RunConfig::rate`] paces the ticks on the wall clock ([`realtime`]); by default a run goes
+//! as fast as it can. A world of one's own implements [`World`] and [`Skill`], and looks the
+//! entity ids its skills and conditions receive up in an [`Entities`] table; the README's
+//! "Your own robot" walks through `examples/custom_robot/`, a complete one. Everything runs on
+//! the thread that calls [`run`] or [`Session::step`]; worlds and skills need not be `Send`.
 //!
 //! # Where the targets differ, by design
 //!
@@ -93,9 +110,7 @@ pub use entities::{Entities, EntitiesError, Entity};
 /// The id of one of the policy's entities, as skills and conditions receive it.
 pub use policyc_ir::model::EntityId;
 pub use realtime::{RealTimeStats, TickRate};
-pub use skill::{
-    CancelStatus, ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World,
-};
+pub use skill::{CancelStatus, ConditionFn, Implemented, ParamSignature, Signature, Skill, Status, World};
 pub use symbolic::{Scenario, ScenarioError, SymbolicWorld};
 pub use trace::{
     failure_lines, merge_failures, round_time, FailureCount, JsonlTrace, MemoryTrace, NoTrace, Outcome,
@@ -104,10 +119,10 @@ pub use trace::{
 pub use verify::verify_executors;
 
 use engine::{CancelReason, Cancelling, Catalog, Engine};
-use realtime::Pacer;
 use exec::bt::{BtExecutor, FlatBt};
 use exec::fsm::{FsmExecutor, FsmTick};
 use exec::hfsm::HfsmExecutor;
+use realtime::Pacer;
 
 /// A compiled policy in one of the targets. The FSM variant covers both `fsm` and `seq-fsm`:
 /// the two differ only in their states and transitions ([`Fsm::flavor`]), which the one FSM
@@ -147,6 +162,9 @@ enum Executor {
 }
 
 /// What one [`Session::step`] led to.
+// `Ended` is made once per run; boxing it would change every caller's pattern for nothing the
+// tick benchmark can see.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Step {
     /// The run goes on; the policy returned this status on the tick.

@@ -188,11 +188,11 @@ mod tests {
             assert!(TickRate::new(bad).is_err(), "{bad} accepted");
         }
         assert_eq!(TickRate::parse(" 20 ").map(TickRate::hz), Ok(20.0));
-        let message = TickRate::parse("fast").unwrap_err();
+        let message = TickRate::parse("fast").expect_err("not a number");
         assert!(message.contains("`fast` is not a tick rate"), "{message}");
-        let message = TickRate::parse("0").unwrap_err();
+        let message = TickRate::parse("0").expect_err("zero");
         assert!(message.contains("positive, finite"), "{message}");
-        let message = TickRate::parse("nan").unwrap_err();
+        let message = TickRate::parse("nan").expect_err("not finite");
         assert!(message.contains("positive, finite"), "{message}");
     }
 
@@ -202,6 +202,9 @@ mod tests {
         let on_time = RealTimeStats { rate, ticks: 20, overruns: 0, worst_lateness: 0.0, skipped: 0 };
         assert_eq!(on_time.to_string(), "10 Hz: all 20 ticks on time");
         let late = RealTimeStats { rate, ticks: 20, overruns: 2, worst_lateness: 0.1532, skipped: 1 };
-        assert_eq!(late.to_string(), "10 Hz: 2 of 20 ticks overran their period (worst 153.2 ms late, 1 period skipped)");
+        assert_eq!(
+            late.to_string(),
+            "10 Hz: 2 of 20 ticks overran their period (worst 153.2 ms late, 1 period skipped)"
+        );
     }
 }

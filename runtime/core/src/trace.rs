@@ -86,17 +86,25 @@ pub enum TraceEvent<'a> {
     /// not stop within the tick ([`crate::CancelStatus::Cancelling`]): it keeps the one skill
     /// slot, and no skill starts until its [`TraceEvent::Cancelled`].
     CancelRequested {
+        /// The tick of the request.
         tick: u64,
+        /// The ground action cancelled, `MoveTo(cube)`.
         action: Cow<'a, str>,
+        /// The node or state that ran it.
         node: u32,
+        /// Why it was cancelled (`preempted by Recharge`, `timed out after 60s`, …).
         reason: Cow<'a, str>,
     },
     /// A skill whose cancel was requested at tick `requested` has stopped: the slot is free
     /// (a skill the executor chose meanwhile can start in this tick).
     Cancelled {
+        /// The tick in which the skill reported it had stopped.
         tick: u64,
+        /// The ground action, as in its `cancel_requested`.
         action: Cow<'a, str>,
+        /// The node or state that ran it.
         node: u32,
+        /// The tick of its `cancel_requested`.
         requested: u64,
     },
     /// A skill with `retry` failed with attempts left: the next attempt starts after `wait`

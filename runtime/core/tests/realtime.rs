@@ -73,7 +73,8 @@ fn slow_drive(case: &Compiled) -> Scenario {
 fn paced(hz: f64, slow: fn(u64) -> bool, sleep: Duration) -> (RunSummary, Duration) {
     let case = fetch();
     let mut world = Sleepy { inner: SymbolicWorld::new(&case.model, &slow_drive(&case), 0), slow, sleep };
-    let config = RunConfig { max_ticks: 20, rate: Some(TickRate::new(hz).expect("rate")), ..RunConfig::default() };
+    let config =
+        RunConfig { max_ticks: 20, rate: Some(TickRate::new(hz).expect("rate")), ..RunConfig::default() };
     let started = Instant::now();
     let summary = run(&case.policy("bt"), &case.model, &mut world, &config, &mut policyc_runtime::NoTrace)
         .expect("binds");
@@ -105,8 +106,8 @@ fn without_a_rate_the_run_goes_as_fast_as_it_can() {
     };
     let config = RunConfig { max_ticks: 20, ..RunConfig::default() };
     let started = Instant::now();
-    let summary =
-        run(&case.policy("bt"), &case.model, &mut world, &config, &mut policyc_runtime::NoTrace).expect("binds");
+    let summary = run(&case.policy("bt"), &case.model, &mut world, &config, &mut policyc_runtime::NoTrace)
+        .expect("binds");
     assert!(started.elapsed() < Duration::from_millis(500), "{:?}", started.elapsed());
     assert_eq!(summary.real_time, None);
 }

@@ -186,7 +186,9 @@ fn slow_cancels(trace: &MemoryTrace) -> Result<Vec<(u64, u64, String)>, String> 
         match event {
             TraceEvent::CancelRequested { tick, action, .. } => {
                 if let Some((at, other)) = &open {
-                    return Err(format!("{action} cancelled at {tick} while {other} (cancelled at {at}) stops"));
+                    return Err(format!(
+                        "{action} cancelled at {tick} while {other} (cancelled at {at}) stops"
+                    ));
                 }
                 open = Some((*tick, action.to_string()));
             }
@@ -203,7 +205,9 @@ fn slow_cancels(trace: &MemoryTrace) -> Result<Vec<(u64, u64, String)>, String> 
             }
             TraceEvent::SkillStart { tick, action, .. } => {
                 if let Some((at, which)) = &open {
-                    return Err(format!("{action} started at {tick} while {which} (cancelled at {at}) stops"));
+                    return Err(format!(
+                        "{action} started at {tick} while {which} (cancelled at {at}) stops"
+                    ));
                 }
             }
             TraceEvent::SkillCancel { tick, action, .. } => {
@@ -222,7 +226,9 @@ fn slow_cancels(trace: &MemoryTrace) -> Result<Vec<(u64, u64, String)>, String> 
 fn one_at_a_time(world: &Braking) -> Result<(), String> {
     match world.overlaps.first() {
         None => Ok(()),
-        Some((tick, moving, started)) => Err(format!("tick {tick}: {started} started while {moving} still moved")),
+        Some((tick, moving, started)) => {
+            Err(format!("tick {tick}: {started} started while {moving} still moved"))
+        }
     }
 }
 
@@ -329,7 +335,10 @@ fn a_run_that_ends_while_a_skill_stops_waits_for_it_and_says_so_when_it_does_not
         let braking = run_braking(&case, target, "", &config, hang_first_move);
         assert_eq!(braking.summary.still_cancelling.as_deref(), Some("MoveTo(cube)"), "{target}");
         assert!(
-            braking.summary.reason.ends_with("MoveTo(cube) had still not stopped 3 ticks after its cancel at tick 3"),
+            braking
+                .summary
+                .reason
+                .ends_with("MoveTo(cube) had still not stopped 3 ticks after its cancel at tick 3"),
             "{target}: {}",
             braking.summary.reason
         );
