@@ -1,7 +1,8 @@
 //! Your own robot (README "Your own robot"): a warehouse robot that policyc's runtime drives
-//! through the public API only — `policyc_sema::analyze` and the lowerings compile
-//! `warehouse.pol`, and `policyc_runtime::run` runs it against [`Warehouse`], a world this
-//! crate defines with its own skills and conditions. No `use moma`, no physics engine.
+//! through the public API only — `policyc_sema::analyze` compiles `warehouse.pol`,
+//! `policyc_ir::Compiled::lower` gives any target, and `policyc_runtime::run` runs it against
+//! [`Warehouse`], a world this crate defines with its own skills and conditions. No
+//! `use moma`, no physics engine.
 //!
 //! The robot drives along one aisle (a position in metres from the charger), lifts totes with
 //! its forks, and its base brakes when a drive is cancelled: [`Drive`] and [`Charge`] need
@@ -13,10 +14,8 @@
 //! that the README's copies are these.
 
 use policyc_ir::bt::Bt;
-use policyc_ir::fsm::Fsm;
-use policyc_ir::hfsm::Hfsm;
-use policyc_ir::lower::{lower_fsm, lower_hfsm, lower_seq_fsm};
 use policyc_ir::model::Model;
+use policyc_ir::Target;
 use policyc_runtime::{
     BindingError, CancelStatus, ConditionFn, Entities, EntitiesError, EntityId, Implemented, Policy,
     RunConfig, RunSummary, Signature, Skill, Status, TraceSink, World,
@@ -48,37 +47,29 @@ pub const LIFT_TICKS: u32 = 10;
 /// Ticks the forks take to set a tote down.
 pub const LOWER_TICKS: u32 = 8;
 
-/// `warehouse.pol` compiled to every target.
-pub struct Compiled {
-    /// The typed model: entity ids, ground actions and atoms refer to it.
-    pub model: Model,
-    /// The planner's behaviour tree (`--target bt`).
-    pub bt: Bt,
-    /// The fault-tolerant FSM lowered from it (`--target fsm`).
-    pub fsm: Fsm,
-    /// The sequential FSM (`--target seq-fsm`).
-    pub seq_fsm: Fsm,
-    /// The hierarchical FSM (`--target hfsm`).
-    pub hfsm: Hfsm,
+// ANCHOR: compile
+/// A policy that compiled: its model and the BT of its first task, from which any target is
+/// lowered.
+pub struct Program {
+    model: Model,
+    bt: Bt,
 }
 
-impl Compiled {
-    /// The policy for `--target`-style name `bt`, `fsm`, `seq-fsm` or `hfsm`.
-    pub fn policy(&self, target: &str) -> Option<Policy<'_>> {
-        match target {
-            "bt" => Some(Policy::Bt(&self.bt)),
-            "fsm" => Some(Policy::Fsm(&self.fsm)),
-            "seq-fsm" => Some(Policy::Fsm(&self.seq_fsm)),
-            "hfsm" => Some(Policy::Hfsm(&self.hfsm)),
-            _ => None,
-        }
+impl Program {
+    /// The typed model: the entity ids, ground actions and atoms of a run refer to it.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The task, ready to be lowered to any target (`compiled().lower(Target::Fsm)`).
+    pub fn compiled(&self) -> policyc_ir::Compiled<'_> {
+        policyc_ir::Compiled::new(&self.model, &self.bt)
     }
 }
 
-// ANCHOR: compile
-/// Compile a policy's text (its first task) to every target, or the error diagnostics as
-/// `file:line:column: error[code]: message` lines.
-pub fn compile(name: &str, text: &str) -> Result<Compiled, String> {
+/// Compile a policy's text, or its error diagnostics as `file:line:column: error[code]:
+/// message` lines.
+pub fn compile(name: &str, text: &str) -> Result<Program, String> {
     // `Stdlib` answers `use moma`; this policy uses no module.
     let analysis = policyc_sema::analyze(name, text, &policyc_sema::Stdlib, Default::default());
     if analysis.has_errors() {
@@ -94,15 +85,10 @@ pub fn compile(name: &str, text: &str) -> Result<Compiled, String> {
             .collect();
         return Err(errors.join("\n"));
     }
-    let bt = analysis.bts.first().cloned().flatten().ok_or("the policy has no task")?;
-    let model = analysis.model;
-    Ok(Compiled {
-        fsm: lower_fsm(&bt, &model),
-        seq_fsm: lower_seq_fsm(&bt, &model),
-        hfsm: lower_hfsm(&bt, &model),
-        model,
-        bt,
-    })
+    let Some(bt) = analysis.bts.into_iter().next().flatten() else {
+        return Err(format!("{name}: the policy has no task"));
+    };
+    Ok(Program { model: analysis.model, bt })
 }
 // ANCHOR_END: compile
 
@@ -492,8 +478,6 @@ pub enum SetupError {
     Map(EntitiesError),
     /// The policy uses skills or conditions the robot does not implement as declared.
     Binding(BindingError),
-    /// No such target.
-    Target(String),
 }
 
 impl std::fmt::Display for SetupError {
@@ -501,7 +485,6 @@ impl std::fmt::Display for SetupError {
         match self {
             SetupError::Map(error) => write!(f, "{error}"),
             SetupError::Binding(error) => write!(f, "{error}"),
-            SetupError::Target(target) => write!(f, "no target `{target}`: use bt, fsm, seq-fsm or hfsm"),
         }
     }
 }
@@ -509,17 +492,18 @@ impl std::fmt::Display for SetupError {
 impl std::error::Error for SetupError {}
 
 // ANCHOR: run
-/// Run `compiled` on `target` in a warehouse set up as `setup` says, recording into `trace`.
+/// Run `program` as `target` in a warehouse set up as `setup` says, recording into `trace`.
 pub fn run(
-    compiled: &Compiled,
-    target: &str,
+    program: &Program,
+    target: Target,
     setup: &Setup,
     config: &RunConfig,
     trace: &mut dyn TraceSink,
 ) -> Result<(RunSummary, Warehouse), SetupError> {
-    let policy = compiled.policy(target).ok_or_else(|| SetupError::Target(target.to_string()))?;
-    let mut world = Warehouse::new(&compiled.model, setup).map_err(SetupError::Map)?;
-    let summary = policyc_runtime::run(&policy, &compiled.model, &mut world, config, trace)
+    let lowered = program.compiled().lower(target);
+    let policy = Policy::from(&lowered);
+    let mut world = Warehouse::new(program.model(), setup).map_err(SetupError::Map)?;
+    let summary = policyc_runtime::run(&policy, program.model(), &mut world, config, trace)
         .map_err(SetupError::Binding)?;
     Ok((summary, world))
 }
@@ -542,8 +526,8 @@ mod tests {
 
     #[test]
     fn driving_ends_standing_at_the_target() {
-        let compiled = compile("warehouse.pol", POLICY).expect("compiles");
-        let mut world = Warehouse::new(&compiled.model, &Setup::default()).expect("map");
+        let program = compile("warehouse.pol", POLICY).expect("compiles");
+        let mut world = Warehouse::new(program.model(), &Setup::default()).expect("map");
         let packing = world.entities.by_name("packing").expect("declared").id;
         let mut drive = Drive::default();
         drive.start(&mut world, &[packing]);

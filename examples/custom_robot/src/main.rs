@@ -6,6 +6,7 @@
 use std::process::ExitCode;
 
 use policyc_example_custom_robot::{compile, run, Setup, POLICY};
+use policyc_ir::Target;
 use policyc_runtime::{MemoryTrace, RunConfig, TickRate};
 
 fn main() -> ExitCode {
@@ -19,7 +20,7 @@ fn main() -> ExitCode {
 }
 
 fn try_main() -> Result<ExitCode, String> {
-    let mut target = "bt".to_string();
+    let mut target = Target::Bt;
     let mut config = RunConfig::default();
     let mut setup = Setup::default();
     let mut args = std::env::args().skip(1);
@@ -35,13 +36,16 @@ fn try_main() -> Result<ExitCode, String> {
                 setup.misaligned_lifts =
                     value.parse().map_err(|_| format!("`{value}` is not a number of lifts"))?;
             }
-            other if !other.starts_with('-') => target = other.to_string(),
+            other if !other.starts_with('-') => {
+                target = Target::maybe_from_name(other)
+                    .ok_or_else(|| format!("no target `{other}`: use bt, fsm, seq-fsm or hfsm"))?;
+            }
             other => return Err(format!("unknown option `{other}`")),
         }
     }
     let compiled = compile("warehouse.pol", POLICY)?;
     let mut trace = MemoryTrace::default();
-    let (summary, world) = run(&compiled, &target, &setup, &config, &mut trace).map_err(|e| e.to_string())?;
+    let (summary, world) = run(&compiled, target, &setup, &config, &mut trace).map_err(|e| e.to_string())?;
     for (tick, event, action) in trace.skill_events() {
         println!("{tick:>5}  {event:<16} {action}");
     }

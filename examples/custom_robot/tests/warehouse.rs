@@ -2,18 +2,19 @@
 //! recovered, how a battery drop preempts a drive whose base needs 5 ticks to brake, and the
 //! errors a user meets before the first tick.
 
-use policyc_example_custom_robot::{compile, run, Compiled, Setup, SetupError, POLICY};
+use policyc_example_custom_robot::{compile, run, Program, Setup, SetupError, POLICY};
+use policyc_ir::Target;
 use policyc_runtime::{JsonlTrace, MemoryTrace, Outcome, RunConfig, TickRate, TraceEvent};
 
-const TARGETS: [&str; 4] = ["bt", "fsm", "seq-fsm", "hfsm"];
+const TARGETS: [Target; 4] = Target::ALL;
 
-fn compiled() -> Compiled {
+fn compiled() -> Program {
     compile("warehouse.pol", POLICY).unwrap_or_else(|errors| panic!("{errors}"))
 }
 
 fn run_traced(
-    compiled: &Compiled,
-    target: &str,
+    compiled: &Program,
+    target: Target,
     setup: &Setup,
 ) -> (policyc_runtime::RunSummary, MemoryTrace) {
     let mut trace = MemoryTrace::default();
@@ -72,7 +73,7 @@ fn a_tote_that_stays_misaligned_makes_the_run_give_up_with_the_reason() {
         assert!(summary.reason.contains("tote7 is misaligned on the forks"), "{target}: {}", summary.reason);
         // The tree-shaped targets and the FSM name the attempts; the sequential FSM says it
         // has no recovery.
-        if target != "seq-fsm" {
+        if target != Target::SeqFsm {
             assert!(
                 summary.reason.contains("Lift(tote7) failed all 2 attempts"),
                 "{target}: {}",
@@ -87,7 +88,7 @@ fn a_low_battery_preempts_the_drive_and_charging_waits_for_the_base_to_stop() {
     let compiled = compiled();
     // 10 m to the tote use 0.1 of the battery; 2 m into the drive to packing it is low.
     let setup = Setup { battery: 0.32, ..Setup::default() };
-    for target in ["bt", "fsm", "hfsm"] {
+    for target in [Target::Bt, Target::Fsm, Target::Hfsm] {
         let (summary, trace) = run_traced(&compiled, target, &setup);
         assert_eq!(summary.outcome, Outcome::Success, "{target}: {}", summary.reason);
         assert_eq!(
@@ -113,7 +114,7 @@ fn a_low_battery_preempts_the_drive_and_charging_waits_for_the_base_to_stop() {
     }
     // The sequential FSM has no connected state: it delivers on a flat battery, and the run
     // says the `always Charged` goal does not hold.
-    let (summary, trace) = run_traced(&compiled, "seq-fsm", &setup);
+    let (summary, trace) = run_traced(&compiled, Target::SeqFsm, &setup);
     assert_eq!(summary.outcome, Outcome::PlanEndedGoalFalse, "{}", summary.reason);
     assert!(!trace.skill_starts().contains(&"Charge".to_string()));
 }
@@ -125,7 +126,7 @@ fn runs_are_deterministic_and_can_be_paced_at_the_robots_rate() {
     let bytes = |config: &RunConfig| {
         let mut out = Vec::new();
         let mut trace = JsonlTrace::new(&mut out);
-        run(&compiled, "fsm", &setup, config, &mut trace).expect("runs");
+        run(&compiled, Target::Fsm, &setup, config, &mut trace).expect("runs");
         trace.finish().expect("in memory");
         out
     };
@@ -135,7 +136,7 @@ fn runs_are_deterministic_and_can_be_paced_at_the_robots_rate() {
     let paced = RunConfig { rate: Some(TickRate::new(200.0).expect("rate")), ..config.clone() };
     assert_eq!(bytes(&paced), bytes(&config));
     let mut trace = MemoryTrace::default();
-    let (summary, world) = run(&compiled, "bt", &setup, &paced, &mut trace).expect("runs");
+    let (summary, world) = run(&compiled, Target::Bt, &setup, &paced, &mut trace).expect("runs");
     // The tick limit ends the run with the base at top speed: the run waits the 5 ticks it
     // brakes, so it never ends with the robot moving.
     assert_eq!((summary.outcome, summary.ticks), (Outcome::TickLimit, 35));
@@ -149,7 +150,7 @@ fn runs_are_deterministic_and_can_be_paced_at_the_robots_rate() {
 fn what_the_robot_lacks_is_refused_before_the_first_tick() {
     let compiled = compiled();
     let no_tote = Setup { map: vec![("packing".to_string(), 4.0)], ..Setup::default() };
-    let error = run(&compiled, "bt", &no_tote, &RunConfig::default(), &mut MemoryTrace::default())
+    let error = run(&compiled, Target::Bt, &no_tote, &RunConfig::default(), &mut MemoryTrace::default())
         .err()
         .expect("the map lacks tote7");
     assert!(matches!(error, SetupError::Map(_)));
@@ -160,9 +161,10 @@ fn what_the_robot_lacks_is_refused_before_the_first_tick() {
         "skill Teleport(to: Place) {\n    post At(to)\n    cost 0.5\n}\n\ntask Deliver {",
     );
     let compiled = compile("teleport.pol", &teleporting).expect("compiles");
-    let error = run(&compiled, "fsm", &Setup::default(), &RunConfig::default(), &mut MemoryTrace::default())
-        .err()
-        .expect("the robot cannot teleport");
+    let error =
+        run(&compiled, Target::Fsm, &Setup::default(), &RunConfig::default(), &mut MemoryTrace::default())
+            .err()
+            .expect("the robot cannot teleport");
     assert!(matches!(error, SetupError::Binding(_)));
     assert!(
         error.to_string().contains("the warehouse robot has no implementation of skill `Teleport`"),
