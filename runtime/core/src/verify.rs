@@ -108,7 +108,7 @@ fn bind<E>(
     let mut catalog = Catalog::default();
     let executor = build(&mut catalog);
     let give_up_actions = leaves.give_ups.iter().map(|action| catalog.maybe_action_index(action)).collect();
-    let config = RunConfig { max_ticks: u64::MAX, chatter: None };
+    let config = RunConfig { max_ticks: u64::MAX, chatter: None, ..RunConfig::default() };
     let engine = Engine::bind(model, catalog, &[], world, &config)?;
     Ok(Bound { engine, executor, give_up_actions })
 }
@@ -231,7 +231,7 @@ impl BtDecider {
         }
         let trace = &mut NoTrace;
         self.run.restart(&[]);
-        self.run.engine.begin_tick(&self.world, trace);
+        self.run.engine.begin_tick(&mut self.world, trace);
         let status = self.run.executor.tick(&mut self.run.engine, &mut self.world, trace);
         let running = self.run.engine.running().map(|r| r.node);
         tree_decision(status, running, self.run.executor.failed_finally(status))

@@ -122,6 +122,8 @@
         M.marks.push({ tick: tick, kind: 'failure', text: e.action + ': ' + e.reason });
         return;
       case 'skill_cancel': row(tick, 'cancel', 'skill', '■ ' + e.action + ' cancelled: ' + e.reason); return;
+      case 'cancel_requested': row(tick, 'cancel', 'skill', '■ ' + e.action + ' asked to stop: ' + e.reason); return;
+      case 'cancelled': row(tick, 'cancel', 'skill', '■ ' + e.action + ' stopped (asked at tick ' + e.requested + ')'); return;
       case 'retry':
         row(tick, 'retry', 'skill', '↻ ' + e.action + ': attempt ' + e.attempt + ' of ' + e.attempts + ' after ' + e.wait + ' s');
         return;

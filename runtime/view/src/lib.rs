@@ -30,7 +30,7 @@
 //! - [`page`]: the HTML page and the data its script replays (`assets/view.js`: statuses, the
 //!   conditions, the robot and the events at the slider's tick; it computes no tick itself —
 //!   every status comes from the runtime's executors through the trace);
-//! - [`watch`]: recording a run for the page (the map, poses, cubes, disturbances, the pace);
+//! - [`watch`]: recording a run for the page (the map, poses, cubes, disturbances, the stop);
 //! - [`live`]: the server of `--serve` (the page, a server-sent-event stream of trace lines).
 
 pub mod layout;

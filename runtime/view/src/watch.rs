@@ -1,13 +1,12 @@
 //! Recording a run for the page: the trace's lines kept in memory and handed to the live
-//! stream ([`LineWriter`]), the lab's header ([`map_event`]), the world's side of each tick —
-//! the robot's pose, the cubes, the disturbances — ([`SimObserver`]), and the pace and the stop
-//! of a served run ([`Pacer`]).
+//! stream ([`LineWriter`]), the lab's header ([`map_event`]), and the world's side of each
+//! tick — the robot's pose, the cubes, the disturbances — with the stop of a served run
+//! ([`SimObserver`]).
 
 use std::io::{self, Write};
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 
 use policyc_runtime::{TraceEvent, TraceSink};
 use policyc_sim::episode::Observer;
@@ -82,42 +81,11 @@ pub fn map_event(lab: &Lab) -> Result<TraceEvent<'static>, policyc_sim::plot::Pl
     })
 }
 
-/// The wall-clock pace of a served run: one tick per `period`, each tick's deadline counted
-/// from the start so the schedule does not drift.
-///
-/// A served run goes at real time (one tick per world tick length). This is the one place that
-/// decides the pace of `--serve`; when the runtime's own tick rate (`--rate HZ`, issue 15) is
-/// there, `--serve` uses that instead and this goes.
-pub struct Pacer {
-    start: Instant,
-    period: Duration,
-    ticks: u32,
-}
-
-impl Pacer {
-    pub fn real_time(seconds_per_tick: f64) -> Pacer {
-        let seconds =
-            if seconds_per_tick.is_finite() && seconds_per_tick > 0.0 { seconds_per_tick } else { 0.1 };
-        Pacer { start: Instant::now(), period: Duration::from_secs_f64(seconds), ticks: 0 }
-    }
-
-    /// Wait for the next tick's deadline, or until `stop` is set.
-    pub fn wait(&mut self, stop: &AtomicBool) {
-        self.ticks = self.ticks.saturating_add(1);
-        let deadline = self.start + self.period * self.ticks;
-        while !stop.load(Ordering::Relaxed) {
-            let Some(left) = deadline.checked_duration_since(Instant::now()) else { return };
-            std::thread::sleep(left.min(Duration::from_millis(50)));
-        }
-    }
-}
-
 /// Watches a simulated episode for the page: records the robot's pose and the cubes' positions
-/// when they changed (`pose`, `cube`), the world's disturbances and notes (`world`), keeps a
-/// served run at its pace and stops it when `stop` is set; `progress` is called after every
-/// tick (the CLI's live line).
+/// when they changed (`pose`, `cube`) and the world's disturbances and notes (`world`), and
+/// stops the run when `stop` is set (Ctrl-C); `progress` is called after every tick (the CLI's
+/// live line). A served run's pace is the runtime's tick rate (`RunConfig::rate`).
 pub struct SimObserver<'a> {
-    pace: Option<Pacer>,
     stop: Option<&'a AtomicBool>,
     progress: &'a mut dyn FnMut(&SimWorld, u64),
     last_pose: Option<[f64; 3]>,
@@ -126,12 +94,8 @@ pub struct SimObserver<'a> {
 }
 
 impl<'a> SimObserver<'a> {
-    pub fn new(
-        pace: Option<Pacer>,
-        stop: Option<&'a AtomicBool>,
-        progress: &'a mut dyn FnMut(&SimWorld, u64),
-    ) -> SimObserver<'a> {
-        SimObserver { pace, stop, progress, last_pose: None, cubes: Vec::new(), events_seen: 0 }
+    pub fn new(stop: Option<&'a AtomicBool>, progress: &'a mut dyn FnMut(&SimWorld, u64)) -> SimObserver<'a> {
+        SimObserver { stop, progress, last_pose: None, cubes: Vec::new(), events_seen: 0 }
     }
 
     /// Record what changed in the world since the last call, as of the start of tick `tick`.
@@ -183,9 +147,6 @@ impl Observer for SimObserver<'_> {
     fn after_tick(&mut self, world: &SimWorld, ticks: u64, trace: &mut dyn TraceSink) -> ControlFlow<()> {
         self.record(world, ticks, trace);
         (self.progress)(world, ticks);
-        if let (Some(pace), Some(stop)) = (self.pace.as_mut(), self.stop) {
-            pace.wait(stop);
-        }
         match self.stop {
             Some(stop) if stop.load(Ordering::Relaxed) => ControlFlow::Break(()),
             _ => ControlFlow::Continue(()),
@@ -216,22 +177,6 @@ mod tests {
         writer.write_all(b"1}\n{\"b\":2}\n{\"c\"").expect("in memory");
         assert_eq!(hub.snapshot(), "{\"a\":1}\n{\"b\":2}\n");
         assert_eq!(writer.bytes(), b"{\"a\":1}\n{\"b\":2}\n{\"c\"");
-    }
-
-    #[test]
-    fn the_pacer_keeps_the_period_and_stops_at_once_when_asked() {
-        let stop = AtomicBool::new(false);
-        let mut pacer = Pacer::real_time(0.02);
-        let started = Instant::now();
-        for _ in 0..5 {
-            pacer.wait(&stop);
-        }
-        assert!(started.elapsed() >= Duration::from_millis(100));
-        stop.store(true, Ordering::Relaxed);
-        let mut slow = Pacer::real_time(60.0);
-        let started = Instant::now();
-        slow.wait(&stop);
-        assert!(started.elapsed() < Duration::from_secs(5));
     }
 
     #[test]

@@ -1,8 +1,10 @@
 //! `policyc run FILE --target T [--world lab|symbolic|W.toml] [--scenario S] [--seed N]
 //! [--trace OUT.jsonl] [--plot OUT.svg] [--max-time SECONDS] [--max-ticks N]
-//! [--chatter N/WINDOW|off] [--view PAGE.html] [--serve ADDR]`: run the policy on the simulated
-//! lab (the default) or the symbolic world and print a summary. `--view` writes the run's page
-//! (`policyc view`) when it ends; `--serve` shows it live while it runs (see `view.rs`).
+//! [--chatter N/WINDOW|off] [--rate HZ] [--view PAGE.html] [--serve ADDR]`: run the policy on
+//! the simulated lab (the default) or the symbolic world and print a summary. `--rate` paces the
+//! ticks on the wall clock and reports ticks that overran their period. `--view` writes the
+//! run's page (`policyc view`) when it ends; `--serve` shows it live while it runs, at `--rate`
+//! or else at real time (see `view.rs`).
 //!
 //! Exit codes: 0 when the outcome is `success` (the goal holds at the end); 3 when it ran but
 //! ended otherwise (`failure`, `plan-ended-goal-false`, `tick-limit`, `chattering`,
@@ -15,7 +17,7 @@ use super::{analyze_for_task, expect_compiled, options, print_diagnostic_list, p
 use crate::io::{read_source, write_atomically, CliError};
 use crate::render::MessageFormat;
 use crate::Allow;
-use policyc_runtime::{ChatterLimit, Policy, RunConfig, RunSummary};
+use policyc_runtime::{ChatterLimit, Policy, RunConfig, RunSummary, TickRate};
 use policyc_sim::episode::{run_episode_watched, EpisodeError, Watched};
 use policyc_view::live::Finish;
 use policyc_view::watch::SimObserver;
@@ -64,12 +66,18 @@ pub struct RunArgs {
     pub allow: Vec<Allow>,
     #[command(flatten)]
     pub chatter: ChatterArg,
+    /// Pace the ticks on the wall clock at HZ ticks per second (a real robot's control rate);
+    /// ticks that overrun their period are counted and reported. Default: as fast as possible
+    /// (with `--serve`: real time).
+    #[arg(long, value_name = "HZ", value_parser = TickRate::parse)]
+    pub rate: Option<TickRate>,
     /// Write the run's page here when it ends: the policy's graph coloured tick by tick, the
     /// lab, the conditions and the events (the page `policyc view` makes of the trace).
     #[arg(long, value_name = "PAGE.html")]
     pub view: Option<PathBuf>,
-    /// Serve that page live on ADDR while the run goes on at real time (`127.0.0.1:8000`; a
-    /// PORT alone is loopback; port 0 picks a free one, printed on stderr). Ctrl-C stops the run.
+    /// Serve that page live on ADDR while the run goes on, at `--rate` or real time
+    /// (`127.0.0.1:8000`; a PORT alone is loopback; port 0 picks a free one, printed on
+    /// stderr). Ctrl-C stops the run.
     #[arg(long, value_name = "ADDR", value_parser = super::view::parse_serve_address)]
     pub serve: Option<SocketAddr>,
 }
@@ -141,7 +149,8 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
                 .map_err(|err| CliError(format!("{}: {err}", path.display())))?
         };
         let mut world = policyc_runtime::SymbolicWorld::new(model, &scenario, args.seed);
-        let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS), args.chatter);
+        let rate = super::view::run_rate(args.rate, args.serve.is_some(), super::view::SYMBOLIC_TICK_SECONDS);
+        let config = run_config(args.max_ticks.unwrap_or(DEFAULT_SYMBOLIC_TICKS), args.chatter, rate);
         let mut watch = watch(args, &policy, model, None)?;
         let result = if watch.serving() {
             super::view::run_symbolic_served(&policy, model, &mut world, &config, &mut watch)
@@ -170,7 +179,8 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
     let max_ticks = args.max_ticks.unwrap_or_else(|| {
         (args.max_time.unwrap_or(DEFAULT_MAX_TIME) / policyc_sim::TICK).ceil().max(1.0) as u64
     });
-    let config = run_config(max_ticks, args.chatter);
+    let config =
+        run_config(max_ticks, args.chatter, super::view::run_rate(args.rate, args.serve.is_some(), policyc_sim::TICK));
     let progress = progress_bar();
     let mut live_line = |world: &policyc_sim::SimWorld, tick: u64| {
         if let Some(bar) = progress.as_ref().filter(|_| tick.is_multiple_of(10)) {
@@ -185,7 +195,7 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
         }
     };
     let mut watch = watch(args, &policy, model, Some(&lab))?;
-    let mut observer = SimObserver::new(watch.pacer(policyc_sim::TICK), watch.stop_flag(), &mut live_line);
+    let mut observer = SimObserver::new(watch.stop_flag(), &mut live_line);
     let episode =
         run_episode_watched(&policy, model, lab, &scenario, args.seed, &config, watch.sink(), &mut observer);
     if let Some(bar) = &progress {
@@ -255,8 +265,8 @@ fn print_stopped(ticks: u64, time: Option<f64>) {
     );
 }
 
-fn run_config(max_ticks: u64, chatter: ChatterArg) -> RunConfig {
-    RunConfig { max_ticks, chatter: chatter.limit.0 }
+fn run_config(max_ticks: u64, chatter: ChatterArg, rate: Option<TickRate>) -> RunConfig {
+    RunConfig { max_ticks, chatter: chatter.limit.0, rate, ..RunConfig::default() }
 }
 
 fn exit_for(summary: &RunSummary) -> ExitCode {
@@ -332,6 +342,9 @@ fn print_summary(summary: &RunSummary, stats: Option<&policyc_sim::RunStats>, wa
             }
         }
         None => out += &format!("ticks: {}\n", summary.ticks),
+    }
+    if let Some(real_time) = &summary.real_time {
+        out += &format!("real time: {real_time}\n");
     }
     out += &format!(
         "skills: {} started, {} failed, {} preempted, {} recoveries\n",

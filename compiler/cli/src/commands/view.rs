@@ -14,10 +14,10 @@ use std::time::Duration;
 
 use policyc_ir::model::Model;
 use policyc_runtime::trace::PolicyGraph;
-use policyc_runtime::{JsonlTrace, NoTrace, Policy, TraceEvent, TraceSink, ViewTrace};
+use policyc_runtime::{JsonlTrace, NoTrace, Policy, TickRate, TraceEvent, TraceSink, ViewTrace};
 use policyc_view::live::{Finish, Hub, LiveServer};
 use policyc_view::page::{self, Mode};
-use policyc_view::watch::{map_event, LineWriter, Pacer};
+use policyc_view::watch::{map_event, LineWriter};
 use policyc_view::Trace;
 
 use crate::io::{write_atomically, CliError};
@@ -160,7 +160,7 @@ impl Watch {
         Ok(watch)
     }
 
-    /// Whether a served run is paced and may be stopped by Ctrl-C.
+    /// Whether the run is served (and may be stopped by Ctrl-C).
     pub fn serving(&self) -> bool {
         self.server.is_some()
     }
@@ -171,11 +171,6 @@ impl Watch {
             Some(sink) => sink,
             None => &mut self.none,
         }
-    }
-
-    /// A served run's pace ([`serve_pace`]), `None` otherwise.
-    pub fn pacer(&self, seconds_per_tick: f64) -> Option<Pacer> {
-        self.serving().then(|| serve_pace(seconds_per_tick))
     }
 
     /// The Ctrl-C flag of a served run.
@@ -225,11 +220,11 @@ impl Drop for Watch {
     }
 }
 
-/// The pace of a served run: real time, one tick per world tick (0.1 s in the lab; a symbolic
-/// tick is shown at the same pace). This is the one switch to turn when the runtime's tick rate
-/// (`policyc run --rate HZ`, issue 15) lands: `--serve` then passes that rate to the run.
-pub fn serve_pace(seconds_per_tick: f64) -> Pacer {
-    Pacer::real_time(seconds_per_tick)
+/// The tick rate of a run: `--rate` when given; a served run otherwise goes at real time, one
+/// tick per world tick (`seconds_per_tick`: 0.1 s in the lab, and a symbolic tick is shown at
+/// the same pace); any other run as fast as it can.
+pub fn run_rate(rate: Option<TickRate>, serving: bool, seconds_per_tick: f64) -> Option<TickRate> {
+    rate.or_else(|| serving.then(|| TickRate::new(1.0 / seconds_per_tick).ok()).flatten())
 }
 
 /// The live page: the header (begin, graph, map) drawn, the events to come from the stream.
@@ -254,8 +249,8 @@ fn live_page(
     Ok(page::render(&trace, Mode::Live))
 }
 
-/// Run `policy` on the symbolic world while serving it: paced, stopped by Ctrl-C. `None` when
-/// it was stopped (the ticks it ran).
+/// Run `policy` on the symbolic world while serving it, stopped by Ctrl-C between two ticks
+/// (`Err` with the ticks it ran).
 pub fn run_symbolic_served(
     policy: &Policy<'_>,
     model: &Model,
@@ -264,13 +259,12 @@ pub fn run_symbolic_served(
     watch: &mut Watch,
 ) -> Result<Result<policyc_runtime::RunSummary, u64>, policyc_runtime::BindingError> {
     let mut session = policyc_runtime::Session::new(policy, model, world, config)?;
-    let mut pace = serve_pace(SYMBOLIC_TICK_SECONDS);
-    // Bounded: `Session::step` ends the run after `config.max_ticks` ticks at the latest.
+    // Bounded: `Session::step` ends the run after `config.max_ticks` ticks at the latest; it
+    // waits for each tick's slot of the config's rate.
     loop {
         if let policyc_runtime::Step::Ended(summary) = session.step(world, watch.sink()) {
             return Ok(Ok(summary));
         }
-        pace.wait(&STOP);
         if STOP.load(Ordering::Relaxed) {
             return Ok(Err(session.ticks()));
         }

@@ -1,35 +1,14 @@
-//! `textDocument/semanticTokens/full`: colours from meaning, not just from the TextMate grammar.
-//! Keywords, comments and numbers come from the lexer; every name is classified by what the
-//! resolver bound it to (a skill, a condition, an entity, …), with `declaration` on its
-//! definition and `defaultLibrary` on names declared in the stdlib.
+//! `textDocument/semanticTokens/full` on the wire: policyc-ide's classified byte spans as the
+//! protocol's relative UTF-16 encoding, against the legend announced in `initialize`.
 
 use super::snapshot::Snapshot;
 use lsp_types::{
     SemanticToken, SemanticTokenModifier, SemanticTokenType, SemanticTokens, SemanticTokensLegend,
     SemanticTokensResult,
 };
-use policyc_sema::Symbol;
-use policyc_syntax::lexer::{lex, Token};
-use std::collections::BTreeMap;
+use policyc_ide::{TokenKind, TokenModifiers};
 
-/// Indices into [`legend`]'s token types.
-mod kind {
-    pub const KEYWORD: u32 = 0;
-    pub const COMMENT: u32 = 1;
-    pub const NUMBER: u32 = 2;
-    pub const TYPE: u32 = 3;
-    pub const ENTITY: u32 = 4;
-    pub const SKILL: u32 = 5;
-    pub const CONDITION: u32 = 6;
-    pub const PARAMETER: u32 = 7;
-    pub const VARIABLE: u32 = 8;
-    pub const NAMESPACE: u32 = 9;
-}
-
-/// Bits of [`legend`]'s token modifiers.
-const DECLARATION: u32 = 1 << 0;
-const DEFAULT_LIBRARY: u32 = 1 << 1;
-
+/// The token types and modifiers, in the order their indices and bits encode them.
 pub fn legend() -> SemanticTokensLegend {
     SemanticTokensLegend {
         token_types: vec![
@@ -48,62 +27,34 @@ pub fn legend() -> SemanticTokensLegend {
     }
 }
 
-fn symbol_kind(symbol: Symbol) -> u32 {
-    match symbol {
-        Symbol::Type(_) => kind::TYPE,
-        Symbol::Entity(_) => kind::ENTITY,
-        Symbol::Condition(_) => kind::CONDITION,
-        Symbol::Skill(_) => kind::SKILL,
-        Symbol::SkillParam(..) | Symbol::ConditionParam(..) => kind::PARAMETER,
-        Symbol::ForVar { .. } => kind::VARIABLE,
-        Symbol::Task(_) | Symbol::Module(_) => kind::NAMESPACE,
+/// Index of a kind in [`legend`]'s token types.
+fn token_type(kind: TokenKind) -> u32 {
+    match kind {
+        TokenKind::Keyword => 0,
+        TokenKind::Comment => 1,
+        TokenKind::Number => 2,
+        TokenKind::Type => 3,
+        TokenKind::Entity => 4,
+        TokenKind::Skill => 5,
+        TokenKind::Condition => 6,
+        TokenKind::Parameter => 7,
+        TokenKind::Variable => 8,
+        TokenKind::Namespace => 9,
     }
+}
+
+/// Bits of [`legend`]'s token modifiers.
+fn modifier_bits(modifiers: TokenModifiers) -> u32 {
+    u32::from(modifiers.declaration) | u32::from(modifiers.default_library) << 1
 }
 
 pub fn full(snapshot: &Snapshot) -> Option<SemanticTokensResult> {
     let text = snapshot.text();
-    let file = snapshot.file();
-    let symbols = &snapshot.analysis.symbols;
-    let in_stdlib = |symbol: Symbol| snapshot.maybe_definition(symbol).is_some_and(|span| span.file != file);
-    // Byte start of a name in this document → (token type, modifiers).
-    let mut names: BTreeMap<u32, (u32, u32)> = BTreeMap::new();
-    for (symbol, span) in symbols.references.iter().filter(|(_, span)| span.file == file) {
-        let library = if in_stdlib(*symbol) { DEFAULT_LIBRARY } else { 0 };
-        names.entry(span.start).or_insert((symbol_kind(*symbol), library));
-    }
-    for (symbol, span) in symbols.definitions.iter().filter(|(_, span)| span.file == file) {
-        names.insert(span.start, (symbol_kind(*symbol), DECLARATION));
-    }
-
-    let mut absolute: Vec<(usize, usize, u32, u32)> = Vec::new();
-    let lexed = lex(file, text);
-    // The lexer keeps comments (and error tokens) apart from the tokens the parser reads.
-    let mut tokens: Vec<_> = lexed.tokens.iter().chain(lexed.trivia.iter()).copied().collect();
-    tokens.sort_by_key(|t| t.span.start);
+    let tokens = policyc_ide::semantic_tokens(&snapshot.analysis);
+    let mut data = Vec::with_capacity(tokens.len());
+    let (mut previous_line, mut previous_start) = (0u32, 0u32);
     for token in tokens {
         let (start, end) = (token.span.start as usize, token.span.end as usize);
-        let classified = match token.token {
-            Token::LineComment | Token::BlockComment => Some((kind::COMMENT, 0)),
-            Token::Number | Token::Quantity => Some((kind::NUMBER, 0)),
-            Token::Ident => names.get(&token.span.start).copied(),
-            Token::Error
-            | Token::LParen
-            | Token::RParen
-            | Token::LBrace
-            | Token::RBrace
-            | Token::Comma
-            | Token::Minus
-            | Token::Colon => None,
-            _ => Some((kind::KEYWORD, 0)),
-        };
-        if let Some((token_type, modifiers)) = classified {
-            absolute.push((start, end, token_type, modifiers));
-        }
-    }
-
-    let mut data = Vec::with_capacity(absolute.len());
-    let (mut previous_line, mut previous_start) = (0u32, 0u32);
-    for (start, end, token_type, modifiers) in absolute {
         // A token may not span lines in LSP: a block comment becomes one token per line.
         for (line_start, line_end) in line_pieces(text, start, end) {
             let from = snapshot.lines.position(text, line_start);
@@ -118,8 +69,8 @@ pub fn full(snapshot: &Snapshot) -> Option<SemanticTokensResult> {
                 delta_line,
                 delta_start,
                 length,
-                token_type,
-                token_modifiers_bitset: modifiers,
+                token_type: token_type(token.kind),
+                token_modifiers_bitset: modifier_bits(token.modifiers),
             });
             previous_line = from.line;
             previous_start = from.character;
@@ -145,4 +96,39 @@ fn line_pieces(text: &str, start: usize, end: usize) -> Vec<(usize, usize)> {
     }
     pieces.push((piece_start, end));
     pieces
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_legend_has_a_type_for_every_kind_and_a_bit_for_every_modifier() {
+        let legend = legend();
+        let kinds = [
+            TokenKind::Keyword,
+            TokenKind::Comment,
+            TokenKind::Number,
+            TokenKind::Type,
+            TokenKind::Entity,
+            TokenKind::Skill,
+            TokenKind::Condition,
+            TokenKind::Parameter,
+            TokenKind::Variable,
+            TokenKind::Namespace,
+        ];
+        let mut indices: Vec<u32> = kinds.iter().map(|k| token_type(*k)).collect();
+        indices.sort_unstable();
+        indices.dedup();
+        assert_eq!(indices.len(), legend.token_types.len());
+        assert_eq!(indices.last().copied(), Some(legend.token_types.len() as u32 - 1));
+        let all = TokenModifiers { declaration: true, default_library: true };
+        assert_eq!(modifier_bits(all), (1 << legend.token_modifiers.len()) - 1);
+    }
+
+    #[test]
+    fn a_block_comment_over_lines_is_cut_at_each_line_break() {
+        let text = "/* a\r\n b */ type";
+        assert_eq!(line_pieces(text, 0, 11), vec![(0, 4), (6, 11)]);
+    }
 }

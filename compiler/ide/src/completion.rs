@@ -1,4 +1,4 @@
-//! `textDocument/completion`: names in scope, filtered by what the grammar expects at the
+//! Completion: names in scope, filtered by what the grammar expects at the
 //! cursor, and keywords.
 //!
 //! The position is classified from the tokens before the cursor (the lexer's, so this works
@@ -7,9 +7,8 @@
 //! `_` inside `del`), after `pre`/`post`/`del`/`goal`/`always`/`,` a condition, elsewhere the
 //! keywords that may follow. Types, names and scopes come from the compiler's model.
 
-use super::describe;
-use super::snapshot::Snapshot;
-use lsp_types::{CompletionItem, CompletionItemKind, CompletionParams, CompletionResponse};
+use crate::describe;
+use crate::FileAnalysis;
 use policyc_ir::model::{Model, TypeId};
 use policyc_syntax::ast::ClauseKind;
 use policyc_syntax::lexer::{lex, SpannedToken, Token};
@@ -41,15 +40,37 @@ enum Context {
     },
 }
 
-pub fn completion(snapshot: &Snapshot, params: CompletionParams) -> Option<CompletionResponse> {
-    let offset = snapshot.offset(params.text_document_position.position);
-    let context = classify(snapshot, offset);
-    let items = items_for(&snapshot.analysis.model, context);
-    Some(CompletionResponse::Array(items))
+/// One completion: `label` is both what the list shows and what is inserted.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Completion {
+    pub label: String,
+    pub kind: CompletionKind,
+    /// The declaration it names, as `.pol` text (`entity cube: Object`).
+    pub detail: Option<String>,
+    /// Where the list must keep the order given here (arguments), the key to sort by.
+    pub sort_text: Option<String>,
 }
 
-fn classify(snapshot: &Snapshot, offset: usize) -> Context {
-    classify_text(snapshot.file(), snapshot.text(), offset)
+/// What a completion names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CompletionKind {
+    /// A keyword, or `_` in a `del`.
+    Keyword,
+    Module,
+    Type,
+    Condition,
+    Entity,
+    /// A parameter of the enclosing skill.
+    Parameter,
+    /// The `for` variable of the enclosing goal.
+    ForVariable,
+}
+
+/// What may be typed at byte `offset`, in the order an editor should offer it.
+pub fn completions(analysis: &FileAnalysis, offset: usize) -> Vec<Completion> {
+    let offset = analysis.clamp(offset);
+    let context = classify_text(analysis.file(), analysis.text(), offset);
+    items_for(analysis.model(), context)
 }
 
 fn classify_text(file: policyc_syntax::FileId, text: &str, offset: usize) -> Context {
@@ -256,27 +277,28 @@ fn following_for_vars(text: &str, after: &[SpannedToken]) -> Vec<(String, String
     vars
 }
 
-fn keyword_items(keywords: &[&str]) -> Vec<CompletionItem> {
+fn keyword_items(keywords: &[&str]) -> Vec<Completion> {
     keywords
         .iter()
-        .map(|k| CompletionItem {
+        .map(|k| Completion {
             label: (*k).to_string(),
-            kind: Some(CompletionItemKind::KEYWORD),
-            ..Default::default()
+            kind: CompletionKind::Keyword,
+            detail: None,
+            sort_text: None,
         })
         .collect()
 }
 
-fn condition_items(model: &Model) -> Vec<CompletionItem> {
+fn condition_items(model: &Model) -> Vec<Completion> {
     model
         .conditions
         .iter()
         .enumerate()
-        .map(|(i, c)| CompletionItem {
+        .map(|(i, c)| Completion {
             label: c.name.clone(),
-            kind: Some(CompletionItemKind::PROPERTY),
+            kind: CompletionKind::Condition,
             detail: Some(describe::condition_signature(model, policyc_ir::model::ConditionId(i as u32))),
-            ..Default::default()
+            sort_text: None,
         })
         .collect()
 }
@@ -286,7 +308,7 @@ fn fits(model: &Model, actual: TypeId, expected: Option<TypeId>) -> bool {
     expected.is_none_or(|expected| model.is_subtype(actual, expected))
 }
 
-fn items_for(model: &Model, context: Context) -> Vec<CompletionItem> {
+fn items_for(model: &Model, context: Context) -> Vec<Completion> {
     const ITEM_KEYWORDS: [&str; 6] = ["use", "type", "entity", "condition", "skill", "task"];
     match context {
         Context::Nothing => Vec::new(),
@@ -294,11 +316,11 @@ fn items_for(model: &Model, context: Context) -> Vec<CompletionItem> {
             use policyc_sema::ModuleLoader;
             let modules = ["moma"].into_iter().filter(|m| policyc_sema::Stdlib.maybe_load(m).is_some());
             modules
-                .map(|m| CompletionItem {
+                .map(|m| Completion {
                     label: m.to_string(),
-                    kind: Some(CompletionItemKind::MODULE),
+                    kind: CompletionKind::Module,
                     detail: Some("the embedded standard library".to_string()),
-                    ..Default::default()
+                    sort_text: None,
                 })
                 .collect()
         }
@@ -306,11 +328,11 @@ fn items_for(model: &Model, context: Context) -> Vec<CompletionItem> {
             .types
             .iter()
             .enumerate()
-            .map(|(i, t)| CompletionItem {
+            .map(|(i, t)| Completion {
                 label: t.name.clone(),
-                kind: Some(CompletionItemKind::CLASS),
+                kind: CompletionKind::Type,
                 detail: Some(describe::type_declaration(model, TypeId(i as u32))),
-                ..Default::default()
+                sort_text: None,
             })
             .collect(),
         Context::Items { after_condition } => {
@@ -349,41 +371,40 @@ fn argument_items(
     skill: Option<&str>,
     in_del: bool,
     for_vars: &[(String, String)],
-) -> Vec<CompletionItem> {
+) -> Vec<Completion> {
     let mut items = Vec::new();
-    let mut push = |label: &str, kind: CompletionItemKind, detail: String| {
+    let mut push = |label: &str, kind: CompletionKind, detail: String| {
         let rank = items.len();
-        items.push(CompletionItem {
+        items.push(Completion {
             label: label.to_string(),
-            kind: Some(kind),
+            kind,
             detail: Some(detail),
             sort_text: Some(format!("{rank:05}")),
-            ..Default::default()
         });
     };
     if let Some(skill) = skill.and_then(|name| model.maybe_skill(name)).map(|id| model.skill(id)) {
         for param in skill.params.iter().filter(|p| fits(model, p.ty, expected)) {
             let ty = model.types.get(param.ty.index()).map_or("?", |t| t.name.as_str());
-            push(&param.name, CompletionItemKind::VARIABLE, format!("{}: {ty} (parameter)", param.name));
+            push(&param.name, CompletionKind::Parameter, format!("{}: {ty} (parameter)", param.name));
         }
     }
     for (var, ty_name) in for_vars {
         let fits_expected = model.maybe_type(ty_name).is_none_or(|ty| fits(model, ty, expected));
         if fits_expected {
-            push(var, CompletionItemKind::VARIABLE, format!("for {var}: {ty_name}"));
+            push(var, CompletionKind::ForVariable, format!("for {var}: {ty_name}"));
         }
     }
     for (i, entity) in model.entities.iter().enumerate() {
         if fits(model, entity.ty, expected) {
             push(
                 &entity.name,
-                CompletionItemKind::CONSTANT,
+                CompletionKind::Entity,
                 describe::entity_declaration(model, policyc_ir::model::EntityId(i as u32)),
             );
         }
     }
     if in_del {
-        push("_", CompletionItemKind::KEYWORD, "any entity".to_string());
+        push("_", CompletionKind::Keyword, "any entity".to_string());
     }
     items
 }
@@ -466,5 +487,48 @@ mod tests {
         assert_eq!(context_at("type A\n|"), Context::Items { after_condition: false });
         assert_eq!(context_at("condition C(x: A) |"), Context::Items { after_condition: true });
         assert_eq!(context_at("skill S { post A }\n|"), Context::Items { after_condition: false });
+    }
+
+    fn labels(source: &str) -> Vec<(String, CompletionKind)> {
+        let (analysis, offset) = crate::test_support::analyze_at(source);
+        completions(&analysis, offset).into_iter().map(|c| (c.label, c.kind)).collect()
+    }
+
+    #[test]
+    fn arguments_offer_what_fits_with_parameters_first_after_non_ascii_text() {
+        let domain = "// Kübel ☕ domain\nuse moma\nentity kübel: Object\nentity dépôt: Location\n";
+        let source = format!("{domain}task T {{ goal InHand(|) }}\n");
+        assert_eq!(labels(&source), vec![("kübel".to_string(), CompletionKind::Entity)]);
+        let source = format!("{domain}skill Wave(o: Object) {{ pre ObjectAt(o, |) post InHand(o) }}\n");
+        let (analysis, offset) = crate::test_support::analyze_at(&source);
+        let items = completions(&analysis, offset);
+        let summary: Vec<(&str, CompletionKind, Option<&str>, Option<&str>)> = items
+            .iter()
+            .map(|c| (c.label.as_str(), c.kind, c.detail.as_deref(), c.sort_text.as_deref()))
+            .collect();
+        assert_eq!(
+            summary,
+            vec![
+                ("o", CompletionKind::Parameter, Some("o: Object (parameter)"), Some("00000")),
+                ("kübel", CompletionKind::Entity, Some("entity kübel: Object"), Some("00001")),
+                ("dépôt", CompletionKind::Entity, Some("entity dépôt: Location"), Some("00002")),
+            ]
+        );
+    }
+
+    #[test]
+    fn for_variables_wildcards_keywords_and_modules() {
+        let domain = "use moma\nentity a: Object\n";
+        let source = format!("{domain}task T {{ goal InHand(|) for x: Object }}\n");
+        assert_eq!(
+            labels(&source),
+            vec![("x".to_string(), CompletionKind::ForVariable), ("a".to_string(), CompletionKind::Entity)]
+        );
+        let source = format!("{domain}skill S(o: Object) {{ post InHand(o) del ObjectAt(o, |) }}\n");
+        assert_eq!(labels(&source).last(), Some(&("_".to_string(), CompletionKind::Keyword)));
+        assert_eq!(labels("use |"), vec![("moma".to_string(), CompletionKind::Module)]);
+        let body: Vec<String> = labels("skill S { post A |}").into_iter().map(|(l, _)| l).collect();
+        assert_eq!(body, ["pre", "post", "del", "cost", "retry", "backoff", "timeout"]);
+        assert_eq!(labels("type A\n// note |"), Vec::new());
     }
 }
