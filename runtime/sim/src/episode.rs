@@ -224,6 +224,56 @@ mod tests {
     }
 
     #[test]
+    fn a_watched_episode_is_seen_from_before_its_first_tick_and_stops_when_its_observer_says() {
+        struct StopAt {
+            at: u64,
+            started: bool,
+            seen: Vec<u64>,
+        }
+        impl Observer for StopAt {
+            fn started(&mut self, world: &SimWorld, _trace: &mut dyn TraceSink) {
+                assert_eq!(policyc_runtime::World::time(world), 0.0);
+                self.started = true;
+            }
+            fn after_tick(
+                &mut self,
+                _world: &SimWorld,
+                ticks: u64,
+                trace: &mut dyn TraceSink,
+            ) -> ControlFlow<()> {
+                assert!(self.started && trace.enabled());
+                self.seen.push(ticks);
+                if ticks == self.at {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            }
+        }
+        let analysis = policyc_sema::analyze("test.pol", FETCH, &policyc_sema::Stdlib, Default::default());
+        let bt = analysis.bts[0].as_ref().expect("a BT");
+        let config = RunConfig { max_ticks: crate::ticks_for(300.0), ..RunConfig::default() };
+        let mut trace = policyc_runtime::MemoryTrace::default();
+        let mut observer = StopAt { at: 7, started: false, seen: Vec::new() };
+        let lab = Lab::default_lab().expect("lab");
+        let watched = run_episode_watched(
+            &Policy::Bt(bt),
+            &analysis.model,
+            lab,
+            &Scenario::nominal(),
+            0,
+            &config,
+            &mut trace,
+            &mut observer,
+        )
+        .expect("runs");
+        let Watched::Stopped { ticks, .. } = watched else { panic!("stopped by the observer") };
+        assert_eq!(ticks, 7);
+        assert_eq!(observer.seen, (1..=7).collect::<Vec<_>>());
+        assert!(trace.summary().is_none(), "a stopped run has no end event");
+    }
+
+    #[test]
     fn an_entity_the_lab_lacks_is_a_binding_error_listing_what_it_offers() {
         let source = FETCH.replace("entity delivery", "entity kitchen").replace("delivery)", "kitchen)");
         let error = episode(&source, &Scenario::nominal()).expect_err("no kitchen");

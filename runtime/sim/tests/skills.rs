@@ -491,3 +491,18 @@ fn the_plot_shows_the_room_and_the_path() {
     }
     assert!(svg.contains("#1F77B4"), "the MoveTo colour is on the path");
 }
+
+#[test]
+fn the_map_is_the_plot_s_room_with_no_run_and_says_where_it_puts_the_world() {
+    let lab = policyc_sim::Lab::default_lab().expect("lab");
+    let (svg, width, height, projection) = policyc_sim::plot::map_svg(&lab).expect("drawn");
+    assert!(svg.starts_with("<svg") && svg.contains(&format!("width=\"{width}\"")));
+    for text in ["fetch_table1", "delivery", "recharge_station", "inspection_table"] {
+        assert!(svg.contains(text), "the map names {text}");
+    }
+    assert!(!svg.contains("#1F77B4"), "no path");
+    // The room's centre is the map's centre.
+    assert!((projection.origin[0] - f64::from(width) / 2.0).abs() < 1.0);
+    assert!((projection.origin[1] - f64::from(height) / 2.0).abs() < 1.0);
+    assert_eq!(projection.scale, 80.0);
+}

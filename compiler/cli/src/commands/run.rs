@@ -179,8 +179,11 @@ pub fn run(args: &RunArgs, format: MessageFormat) -> Result<ExitCode, CliError> 
     let max_ticks = args.max_ticks.unwrap_or_else(|| {
         (args.max_time.unwrap_or(DEFAULT_MAX_TIME) / policyc_sim::TICK).ceil().max(1.0) as u64
     });
-    let config =
-        run_config(max_ticks, args.chatter, super::view::run_rate(args.rate, args.serve.is_some(), policyc_sim::TICK));
+    let config = run_config(
+        max_ticks,
+        args.chatter,
+        super::view::run_rate(args.rate, args.serve.is_some(), policyc_sim::TICK),
+    );
     let progress = progress_bar();
     let mut live_line = |world: &policyc_sim::SimWorld, tick: u64| {
         if let Some(bar) = progress.as_ref().filter(|_| tick.is_multiple_of(10)) {
