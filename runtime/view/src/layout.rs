@@ -2,8 +2,8 @@
 //! recolours: the BT as a tidy tree (root on the left, one row per leaf, each parent centred on
 //! its children), an FSM in columns by the role of its states (SELECTOR, the plan's steps in
 //! order with SUCCESS / FAILURE under them, alternatives beside their primary, connected states),
-//! the HFSM as nested containers (a Sequence's children side by side, a Fallback's stacked, the
-//! wires between them as arrows).
+//! the HFSM as nested containers (a Sequence's children side by side — stacked when that row
+//! would be too wide —, a Fallback's stacked, the wires between them as arrows).
 //!
 //! Every node is one `<g class="node …" data-id="ID" data-status="idle">`, with the ids the
 //! executors report; edges are `<path class="edge …" data-from data-to>`. Nothing here needs
@@ -451,8 +451,14 @@ struct Boxes<'a> {
     index: BTreeMap<u32, usize>,
     size: Vec<(f64, f64)>,
     kids: Vec<Vec<usize>>,
+    /// Children side by side (a Sequence that fits in [`MAX_ROW_WIDTH`]) or stacked.
+    across: Vec<bool>,
     cut: bool,
 }
+
+/// A Sequence lays its children side by side up to this width, and stacks them beyond (the
+/// root of a many-goal task would otherwise be one very wide row).
+const MAX_ROW_WIDTH: f64 = 1100.0;
 
 impl Boxes<'_> {
     fn is_container(&self, i: usize) -> bool {
@@ -460,7 +466,7 @@ impl Boxes<'_> {
     }
 
     fn horizontal(&self, i: usize) -> bool {
-        self.graph.nodes[i].kind == "sequence"
+        self.across[i]
     }
 
     /// Sizes bottom-up, children found from the root (each container drawn once).
@@ -507,6 +513,8 @@ impl Boxes<'_> {
             let header = text_width(&header_text(node)) + 2.0 * PAD;
             let (mut w, mut h): (f64, f64) = (0.0, 0.0);
             let children = &self.kids[i];
+            let row: f64 = children.iter().map(|&c| self.size[c].0 + SEQUENCE_GAP).sum();
+            self.across[i] = node.kind == "sequence" && row <= MAX_ROW_WIDTH;
             if self.horizontal(i) {
                 for (n, &c) in children.iter().enumerate() {
                     w += self.size[c].0 + if n > 0 { SEQUENCE_GAP } else { 0.0 };
@@ -598,6 +606,7 @@ fn draw_hfsm(graph: &Graph) -> Drawing {
         index,
         size: vec![(0.0, 0.0); graph.nodes.len()],
         kids: vec![Vec::new(); graph.nodes.len()],
+        across: vec![false; graph.nodes.len()],
         cut: false,
     };
     boxes.measure(root);
@@ -747,5 +756,24 @@ mod tests {
         assert!(translate(&drawing.body, 4).0 > translate(&drawing.body, 3).0);
         assert!(translate(&drawing.body, 2).1 > translate(&drawing.body, 1).1);
         assert_eq!(drawing.body.matches("class=\"edge wire k-success\"").count(), 1);
+    }
+
+    #[test]
+    fn a_sequence_too_wide_for_a_row_stacks_its_children() {
+        let mut nodes = vec![node(0, "sequence", "", &(1..=30).collect::<Vec<_>>())];
+        nodes.extend((1..=30).map(|id| node(id, "action", &format!("Deliver(cube{id}, station)"), &[])));
+        let graph = Graph {
+            shape: "hfsm".into(),
+            target: "hfsm".into(),
+            root: 0,
+            nodes,
+            edges: Vec::new(),
+            truncated: false,
+        };
+        let drawing = draw(&graph);
+        let (first, last) = (translate(&drawing.body, 1), translate(&drawing.body, 30));
+        assert_eq!(first.0, last.0, "one column");
+        assert!(last.1 > first.1);
+        assert!(drawing.width < MAX_ROW_WIDTH);
     }
 }
