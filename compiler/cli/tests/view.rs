@@ -170,7 +170,7 @@ fn the_page_of_a_fetch_run_shows_in_chromium_the_node_the_trace_says_is_running(
             .find(|e| e["event"] == "skill_start" && e["action"] == "MoveTo(delivery)")
             .and_then(|e| e["tick"].as_u64())
             .expect("the robot drives to the delivery station");
-        for tick in [carry + 10, 0] {
+        for tick in [carry, carry + 10, 0] {
             let tick_event = events
                 .iter()
                 .find(|e| e["event"] == "tick" && e["tick"] == tick)
