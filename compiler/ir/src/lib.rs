@@ -7,7 +7,8 @@
 //! * [`analysis`] — what is computed *about* the structures: the paper's metrics, graph edit
 //!   distance (a generic `ged` module and the BT/FSM/HFSM adapters in `diff`), and the
 //!   valuation enumeration behind `policyc verify`;
-//! * [`emit`] — text for people and tools (text, dot, json, BehaviorTree.CPP XML, SCXML);
+//! * [`emit`] — text for people and tools (text, dot, json, BehaviorTree.CPP XML and C++ node
+//!   skeletons, SCXML);
 //! * [`target`] — the one driver: a [`target::Target`] and [`target::Compiled::lower`], which
 //!   every command, the runtime and the tests use to go from a planned task to a target.
 

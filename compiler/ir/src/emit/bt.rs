@@ -55,6 +55,14 @@
 //! declares every Action and Condition ID used, with one `<input_port>` per parameter, so
 //! BT.CPP can load the file once the IDs are registered and Groot2 can open it.
 //!
+//! Names are BT.CPP's of [`super::btcpp_names`]: a skill, condition, task or parameter named
+//! as BT.CPP cannot take it (a built-in node such as `Sleep`, a condition and a skill of the
+//! same name, a task named like a node, a port `name`, `ID` or `_x`) is renamed
+//! (`Sleep_Action`, `A_Condition`/`A_Action`, `Recharge_Task`, `arg_name`); the file then starts
+//! with a comment listing the renamings, a renamed node's model entry carries
+//! `<MetadataFields><Metadata policyc_name="Sleep"/></MetadataFields>`, and a renamed port the
+//! parameter's name as its description. A file without such names is unchanged by this.
+//!
 //! A skill with decorators is wrapped in BT.CPP's own nodes (nothing more to register):
 //! `timeout D` is `<Timeout msec="…">` around the action; `retry N` is
 //! `<RetryUntilSuccessful num_attempts="N+1">` around that. BT.CPP's retry has no backoff, so
@@ -68,8 +76,9 @@ use super::{dot_escape, xml_escape};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use super::btcpp_names::{BtcppNames, METADATA_KEY};
 use crate::bt::{Bt, NodeId, NodeKind};
-use crate::model::{format_duration_ms, Decorators, EntityId, Model};
+use crate::model::{format_duration_ms, ConditionId, Decorators, EntityId, Model, SkillId};
 use policyc_syntax::Span;
 
 /// Pre-order walk with depths, by explicit stack.
@@ -425,22 +434,20 @@ pub fn json(model: &Model, bt: &Bt) -> String {
     out
 }
 
-/// A leaf as a BT.CPP node: `<RobotAt target="cube"/>`.
-fn btcpp_leaf(model: &Model, kind: &NodeKind) -> Option<String> {
-    let (name, params, args) = match kind {
+/// A leaf as a BT.CPP node: `<RobotAt target="cube"/>`, under its BT.CPP ID and port names.
+fn btcpp_leaf(model: &Model, names: &BtcppNames, kind: &NodeKind) -> Option<String> {
+    let (id, ports, args) = match kind {
         NodeKind::Condition(atom) => {
-            let condition = model.condition(atom.condition);
-            (&condition.name, &condition.params, &atom.args)
+            (names.condition(atom.condition), names.condition_ports(atom.condition), &atom.args)
         }
         NodeKind::Action(action) => {
-            let skill = model.skill(action.skill);
-            (&skill.name, &skill.params, &action.args)
+            (names.skill(action.skill), names.skill_ports(action.skill), &action.args)
         }
         NodeKind::Sequence | NodeKind::Fallback => return None,
     };
-    let mut out = format!("<{}", xml_escape(name));
-    for (param, &arg) in params.iter().zip(args) {
-        let _ = write!(out, " {}=\"{}\"", xml_escape(&param.name), xml_escape(&model.entity(arg).name));
+    let mut out = format!("<{}", xml_escape(id));
+    for (port, &arg) in ports.iter().zip(args) {
+        let _ = write!(out, " {}=\"{}\"", xml_escape(port), xml_escape(&model.entity(arg).name));
     }
     out.push_str("/>");
     Some(out)
@@ -485,15 +492,55 @@ fn btcpp_decorated(out: &mut String, depth: usize, leaf: &str, decorators: &Deco
     }
 }
 
-/// BehaviorTree.CPP v4 XML with one `<BehaviorTree>` per tree and a `<TreeNodesModel>`.
+/// A condition or skill used by a tree, for the `<TreeNodesModel>` (ordered as it lists them:
+/// Actions, then Conditions, each by ID).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum UsedNode {
+    Skill(SkillId),
+    Condition(ConditionId),
+}
+
+/// The skills and conditions `bts` use, Actions first, each sorted by BT.CPP ID: the order of
+/// the `<TreeNodesModel>` and of the `--emit btcpp-nodes` classes.
+pub(crate) fn used_nodes(bts: &[&Bt], names: &BtcppNames) -> Vec<UsedNode> {
+    let mut used: BTreeMap<(bool, &str), UsedNode> = BTreeMap::new();
+    for bt in bts {
+        for node in &bt.nodes {
+            match &node.kind {
+                NodeKind::Condition(atom) => {
+                    used.insert((true, names.condition(atom.condition)), UsedNode::Condition(atom.condition));
+                }
+                NodeKind::Action(action) => {
+                    used.insert((false, names.skill(action.skill)), UsedNode::Skill(action.skill));
+                }
+                NodeKind::Sequence | NodeKind::Fallback => {}
+            }
+        }
+    }
+    used.into_values().collect()
+}
+
+/// BehaviorTree.CPP v4 XML with one `<BehaviorTree>` per tree and a `<TreeNodesModel>`. Names
+/// BT.CPP cannot take as they are are renamed ([`BtcppNames`]), and the renamings listed in a
+/// comment at the top.
 pub fn btcpp(model: &Model, bts: &[&Bt], main_tree: &str) -> String {
+    let names = BtcppNames::new(model, bts.iter().map(|bt| bt.task.as_str()).chain([main_tree]));
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let _ = writeln!(out, "<root BTCPP_format=\"4\" main_tree_to_execute=\"{}\">", xml_escape(main_tree));
-    // (is condition, name) → ports, so the model lists Actions then Conditions, each sorted.
-    let mut used: BTreeMap<(bool, String), Vec<String>> = BTreeMap::new();
+    let _ = writeln!(
+        out,
+        "<root BTCPP_format=\"4\" main_tree_to_execute=\"{}\">",
+        xml_escape(names.tree(main_tree))
+    );
+    if !names.renamed().is_empty() {
+        out.push_str("    <!-- policyc renamed what BehaviorTree.CPP cannot take as it is (README \"BehaviorTree.CPP, for real\"):\n");
+        for renamed in names.renamed() {
+            let _ = writeln!(out, "         {}", comment_text(&names.describe(model, renamed)));
+        }
+        out.push_str("    -->\n");
+    }
     for bt in bts {
-        let _ = writeln!(out, "    <BehaviorTree ID=\"{}\">", xml_escape(&bt.task));
+        let _ = writeln!(out, "    <BehaviorTree ID=\"{}\">", xml_escape(names.tree(&bt.task)));
         // Events: Some(node) opens (or writes a leaf), None closes the innermost composite.
         let mut open: Vec<&'static str> = Vec::new();
         let mut stack: Vec<Option<NodeId>> = if bt.is_empty() { Vec::new() } else { vec![Some(Bt::ROOT)] };
@@ -522,7 +569,7 @@ pub fn btcpp(model: &Model, bts: &[&Bt], main_tree: &str) -> String {
                     }
                 }
                 kind => {
-                    if let Some(leaf) = btcpp_leaf(model, kind) {
+                    if let Some(leaf) = btcpp_leaf(model, &names, kind) {
                         match decorators_of(model, kind) {
                             Some(decorators) => btcpp_decorated(&mut out, depth, &leaf, decorators),
                             None => {
@@ -530,38 +577,64 @@ pub fn btcpp(model: &Model, bts: &[&Bt], main_tree: &str) -> String {
                             }
                         }
                     }
-                    let (is_condition, name, params) = match kind {
-                        NodeKind::Condition(atom) => {
-                            let c = model.condition(atom.condition);
-                            (true, &c.name, &c.params)
-                        }
-                        NodeKind::Action(action) => {
-                            let s = model.skill(action.skill);
-                            (false, &s.name, &s.params)
-                        }
-                        NodeKind::Sequence | NodeKind::Fallback => continue,
-                    };
-                    used.entry((is_condition, name.clone()))
-                        .or_insert_with(|| params.iter().map(|p| p.name.clone()).collect());
                 }
             }
         }
         out.push_str("    </BehaviorTree>\n");
     }
     out.push_str("    <TreeNodesModel>\n");
-    for ((is_condition, name), ports) in &used {
-        let tag = if *is_condition { "Condition" } else { "Action" };
-        if ports.is_empty() {
-            let _ = writeln!(out, "        <{tag} ID=\"{}\"/>", xml_escape(name));
+    for used in used_nodes(bts, &names) {
+        let (tag, id, params, ports, original) = match used {
+            UsedNode::Condition(c) => {
+                let def = model.condition(c);
+                ("Condition", names.condition(c), &def.params, names.condition_ports(c), &def.name)
+            }
+            UsedNode::Skill(s) => {
+                let def = model.skill(s);
+                ("Action", names.skill(s), &def.params, names.skill_ports(s), &def.name)
+            }
+        };
+        let renamed = id != original;
+        if ports.is_empty() && !renamed {
+            let _ = writeln!(out, "        <{tag} ID=\"{}\"/>", xml_escape(id));
             continue;
         }
-        let _ = writeln!(out, "        <{tag} ID=\"{}\">", xml_escape(name));
-        for port in ports {
-            let _ =
-                writeln!(out, "            <input_port name=\"{}\" type=\"std::string\"/>", xml_escape(port));
+        let _ = writeln!(out, "        <{tag} ID=\"{}\">", xml_escape(id));
+        for (param, port) in params.iter().zip(ports) {
+            if *port == param.name {
+                let _ = writeln!(
+                    out,
+                    "            <input_port name=\"{}\" type=\"std::string\"/>",
+                    xml_escape(port)
+                );
+            } else {
+                // A renamed port's description is the parameter's policyc name.
+                let _ = writeln!(
+                    out,
+                    "            <input_port name=\"{}\" type=\"std::string\">policyc parameter {}</input_port>",
+                    xml_escape(port),
+                    xml_escape(&param.name)
+                );
+            }
+        }
+        if renamed {
+            let _ = writeln!(
+                out,
+                "            <MetadataFields><Metadata {METADATA_KEY}=\"{}\"/></MetadataFields>",
+                xml_escape(original)
+            );
         }
         let _ = writeln!(out, "        </{tag}>");
     }
     out.push_str("    </TreeNodesModel>\n</root>\n");
+    out
+}
+
+/// `text` safe inside an XML comment (no `--`; policyc's names never have one).
+fn comment_text(text: &str) -> String {
+    let mut out = text.replace("--", "- -");
+    if out.ends_with('-') {
+        out.push(' ');
+    }
     out
 }

@@ -1,8 +1,11 @@
 //! Emitters: turn a compiled structure into text for people and tools.
-//! `bt` writes the BT target (text, dot, json, BehaviorTree.CPP XML); `fsm` the FSM targets
+//! `bt` writes the BT target (text, dot, json, BehaviorTree.CPP XML); `btcpp_nodes` the C++
+//! node skeletons for that XML, under the names of `btcpp_names`; `fsm` the FSM targets
 //! (text, dot, json, SCXML).
 
 pub mod bt;
+pub mod btcpp_names;
+pub mod btcpp_nodes;
 pub mod fsm;
 
 /// Escape for a double-quoted Graphviz id or label (a carriage return is dropped).
