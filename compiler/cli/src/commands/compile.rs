@@ -19,6 +19,8 @@ pub enum Emit {
     Json,
     /// BehaviorTree.CPP v4 XML (BT target only).
     Btcpp,
+    /// A C++ header of BehaviorTree.CPP node skeletons for that XML, to fill in (BT target only).
+    BtcppNodes,
     /// W3C SCXML (FSM targets only).
     Scxml,
 }

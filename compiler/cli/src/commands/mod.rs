@@ -131,7 +131,7 @@ pub fn emit(
     emit: compile::Emit,
 ) -> Result<String, CliError> {
     use compile::Emit;
-    use policyc_ir::emit::{bt as bt_emit, fsm as fsm_emit};
+    use policyc_ir::emit::{bt as bt_emit, btcpp_nodes, fsm as fsm_emit};
     let compiled = expect_compiled(analysis, task)?;
     let model = compiled.model;
     let json = |value: serde_json::Value| {
@@ -149,6 +149,12 @@ pub fn emit(
                 let bts: Vec<&policyc_ir::bt::Bt> = analysis.bts.iter().flatten().collect();
                 Ok(bt_emit::btcpp(model, &bts, &bt.task))
             }
+            Emit::BtcppNodes => {
+                // The nodes of the same trees, registered under the XML's IDs.
+                let bts: Vec<&policyc_ir::bt::Bt> = analysis.bts.iter().flatten().collect();
+                let namespace = btcpp_nodes::default_namespace(&bt.task);
+                Ok(btcpp_nodes::btcpp_nodes(model, &bts, &bt.task, &namespace))
+            }
             Emit::Scxml => unsupported("scxml"),
         },
         Lowered::Fsm(fsm) => match emit {
@@ -157,6 +163,7 @@ pub fn emit(
             Emit::Json => json(fsm_emit::fsm_json(&fsm, model)),
             Emit::Scxml => Ok(fsm_emit::fsm_scxml(&fsm, model)),
             Emit::Btcpp => unsupported("btcpp"),
+            Emit::BtcppNodes => unsupported("btcpp-nodes"),
         },
         Lowered::Hfsm(hfsm) => match emit {
             Emit::Text => Ok(fsm_emit::hfsm_text(&hfsm, model)),
@@ -164,6 +171,7 @@ pub fn emit(
             Emit::Json => json(fsm_emit::hfsm_json(&hfsm, model)),
             Emit::Scxml => Ok(fsm_emit::hfsm_scxml(&hfsm, model)),
             Emit::Btcpp => unsupported("btcpp"),
+            Emit::BtcppNodes => unsupported("btcpp-nodes"),
         },
     }
 }
