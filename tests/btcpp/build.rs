@@ -15,7 +15,11 @@
 //!   config header, and its script parser needs no lexy;
 //! - C++17, `BTCPP_LIBRARY_VERSION="4.10.0"` (upstream's public definition), `-O1` and no debug
 //!   info whatever the profile (the tests tick small trees; the build time is what counts), and
-//!   upstream's warnings off (`-w`).
+//!   upstream's warnings off (`-w`);
+//! - `NDEBUG`, as upstream's default build type (Release) has it: 4.10.0's `TimerQueue` (the
+//!   timer of `Timeout`, `Delay`, `Sleep`) asserts `m_items.size() == 0` when its worker thread
+//!   exits, which a shutdown race breaks when a tree is destroyed while a timer is pending —
+//!   an abort in a build with assertions (upstream pull request #1200, after 4.10.0).
 //!
 //! `loader.cpp` is compiled separately with warnings on. The library is compiled again only
 //! when the archive, this script or the compiler settings change (a stamp file in `OUT_DIR`
@@ -49,6 +53,31 @@ fn main() {
     println!("cargo::rerun-if-changed={}", third_party.display());
     let archive = third_party.join(format!("BehaviorTree.CPP-{VERSION}.tar.gz"));
     println!("cargo::rustc-env=POLICYC_BTCPP_ARCHIVE={}", archive.display());
+    let out = PathBuf::from(env::var("OUT_DIR").expect("Cargo sets OUT_DIR"));
+    let source = out.join(format!("BehaviorTree.CPP-{VERSION}"));
+    // What the tests need to compile C++ against the library themselves (`policyc_btcpp::cxx`):
+    // where it is, and the compiler command the loader is built with. Set in every
+    // configuration (empty when nothing is compiled), since the crate reads them with `env!`.
+    println!("cargo::rustc-env=POLICYC_BTCPP_OUT_DIR={}", out.display());
+    println!("cargo::rustc-env=POLICYC_BTCPP_SOURCE={}", source.display());
+    // Clippy only type-checks (nothing links), and its wrapper gives this script an OUT_DIR of
+    // its own: compiling the library there would only cost minutes.
+    let clippy = env::var_os("RUSTC_WORKSPACE_WRAPPER")
+        .is_some_and(|wrapper| wrapper.to_string_lossy().contains("clippy"));
+    let compiler = (archive.is_file() && !clippy).then(|| common_build(&source).get_compiler());
+    let (cxx, cxx_args) = match &compiler {
+        Some(tool) => (
+            tool.path().display().to_string(),
+            tool.args()
+                .iter()
+                .map(|arg| arg.to_string_lossy().into_owned())
+                .collect::<Vec<_>>()
+                .join("\u{1f}"),
+        ),
+        None => (String::new(), String::new()),
+    };
+    println!("cargo::rustc-env=POLICYC_BTCPP_CXX={cxx}");
+    println!("cargo::rustc-env=POLICYC_BTCPP_CXX_ARGS={cxx_args}");
     if !archive.is_file() {
         println!(
             "cargo::warning=BehaviorTree.CPP archive missing at {}: the policyc-btcpp tests will be SKIPPED",
@@ -57,17 +86,10 @@ fn main() {
         println!("cargo::rustc-cfg=btcpp_missing");
         return;
     }
-
-    // Clippy only type-checks (nothing links), and its wrapper gives this script an OUT_DIR of
-    // its own: compiling the library there would only cost minutes.
-    if env::var_os("RUSTC_WORKSPACE_WRAPPER")
-        .is_some_and(|wrapper| wrapper.to_string_lossy().contains("clippy"))
-    {
+    if clippy {
         return;
     }
 
-    let out = PathBuf::from(env::var("OUT_DIR").expect("Cargo sets OUT_DIR"));
-    let source = out.join(format!("BehaviorTree.CPP-{VERSION}"));
     let stamp_path = out.join("behaviortree_cpp.stamp");
     let stamp = stamp(&archive, &manifest.join("build.rs"));
     let library_is_current = fs::read_to_string(&stamp_path).is_ok_and(|old| old == stamp)
@@ -131,6 +153,7 @@ fn common_build(source: &Path) -> cc::Build {
         .opt_level(1)
         .debug(false)
         .define("BTCPP_LIBRARY_VERSION", Some(format!("\"{VERSION}\"").as_str()))
+        .define("NDEBUG", None)
         .include(source.join("include"))
         .include(source.join("3rdparty"))
         .include(source.join("3rdparty/minitrace"))

@@ -61,7 +61,11 @@ struct CallbackFailed : std::runtime_error
 struct DeclaredNode
 {
   bool is_condition = false;
+  // The registration ID.
   std::string id;
+  // The name the callbacks get: policyc's name (the <Metadata policyc_name="…"/> of a node
+  // policyc renamed for BT.CPP), else the ID.
+  std::string name;
   std::vector<std::string> ports;
 };
 
@@ -153,7 +157,7 @@ public:
 private:
   int invoke(PolicycBtcppCallback callback)
   {
-    return call(callback, callbacks_ ? callbacks_->context : nullptr, declared_->id,
+    return call(callback, callbacks_ ? callbacks_->context : nullptr, declared_->name,
                 portValues(*this, declared_->ports));
   }
 
@@ -173,7 +177,7 @@ public:
   BT::NodeStatus tick() override
   {
     const int code = call(callbacks_ ? callbacks_->condition : nullptr,
-                          callbacks_ ? callbacks_->context : nullptr, declared_->id,
+                          callbacks_ ? callbacks_->context : nullptr, declared_->name,
                           portValues(*this, declared_->ports));
     switch(code)
     {
@@ -237,13 +241,31 @@ std::vector<std::shared_ptr<const DeclaredNode>> readModel(const std::string& xm
       throw std::runtime_error("a <" + kind + "> of <TreeNodesModel> has no ID");
     }
     node->id = id;
+    node->name = id;
     for(auto* port = element->FirstChildElement(); port != nullptr;
         port = port->NextSiblingElement())
     {
+      if(std::strcmp(port->Name(), "MetadataFields") == 0)
+      {
+        for(auto* field = port->FirstChildElement(); field != nullptr;
+            field = field->NextSiblingElement())
+        {
+          const char* original =
+              std::strcmp(field->Name(), "Metadata") == 0 ? field->Attribute("policyc_name") : nullptr;
+          if(original == nullptr || *original == '\0')
+          {
+            throw std::runtime_error(kind + " " + node->id +
+                                     ": only <Metadata policyc_name=\"…\"/> is supported in "
+                                     "<MetadataFields>");
+          }
+          node->name = original;
+        }
+        continue;
+      }
       if(std::strcmp(port->Name(), "input_port") != 0)
       {
         throw std::runtime_error(kind + " " + node->id + " declares a <" + port->Name() +
-                                 ">: only input_port is supported");
+                                 ">: only input_port and MetadataFields are supported");
       }
       const char* name = port->Attribute("name");
       if(name == nullptr || *name == '\0')
@@ -365,6 +387,10 @@ PolicycBtcppTree* policyc_btcpp_load(const char* xml, size_t length,
       manifest.type = node->is_condition ? BT::NodeType::CONDITION : BT::NodeType::ACTION;
       manifest.registration_ID = node->id;
       manifest.ports = ports;
+      if(node->name != node->id)
+      {
+        manifest.metadata = { { "policyc_name", node->name } };
+      }
       BT::NodeBuilder builder;
       if(node->is_condition)
       {
@@ -505,6 +531,40 @@ void policyc_btcpp_free(PolicycBtcppTree* loaded)
   }
   catch(...)
   {}
+}
+
+// The IDs BT.CPP's factory registers itself (BehaviorTreeFactory::builtinNodes), sorted, one
+// per line; null with `*error` on failure.
+char* policyc_btcpp_builtin_ids(char** error)
+{
+  try
+  {
+    const BT::BehaviorTreeFactory factory;
+    std::ostringstream out;
+    for(const auto& id : factory.builtinNodes())
+    {
+      out << id << '\n';
+    }
+    return copyString(out.str());
+  }
+  catch(const std::exception& exception)
+  {
+    setError(error, exception.what());
+  }
+  catch(...)
+  {
+    setError(error, "a non-standard C++ exception");
+  }
+  return nullptr;
+}
+
+// ReactiveSequence::EnableException and ReactiveFallback::EnableException: whether a reactive
+// node throws when a child other than the one running returns RUNNING. Process-wide (static
+// in BT.CPP); off by default.
+void policyc_btcpp_set_reactive_exceptions(int enable)
+{
+  BT::ReactiveSequence::EnableException(enable != 0);
+  BT::ReactiveFallback::EnableException(enable != 0);
 }
 
 void policyc_btcpp_string_free(char* text)

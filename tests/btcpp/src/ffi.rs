@@ -57,7 +57,24 @@ unsafe extern "C" {
     fn policyc_btcpp_outline(tree: *const RawTree, error: *mut *mut c_char) -> *mut c_char;
     fn policyc_btcpp_node_count(tree: *const RawTree) -> usize;
     fn policyc_btcpp_free(tree: *mut RawTree);
+    fn policyc_btcpp_builtin_ids(error: *mut *mut c_char) -> *mut c_char;
+    fn policyc_btcpp_set_reactive_exceptions(enable: c_int);
     fn policyc_btcpp_string_free(text: *mut c_char);
+}
+
+/// The IDs a fresh `BT::BehaviorTreeFactory` registers itself, sorted.
+pub(crate) fn builtin_ids() -> Result<Vec<String>, String> {
+    let mut error = ptr::null_mut();
+    // SAFETY: no arguments but the error slot; the loader returns a string it allocated.
+    let text = unsafe { policyc_btcpp_builtin_ids(&mut error) };
+    let text = take_string(text).ok_or_else(|| error_text(error, "listing the built-in nodes"))?;
+    Ok(text.lines().map(str::to_string).collect())
+}
+
+/// `ReactiveSequence::EnableException` and `ReactiveFallback::EnableException` (process-wide).
+pub(crate) fn set_reactive_exceptions(enable: bool) {
+    // SAFETY: sets two static booleans of BT.CPP; nothing else.
+    unsafe { policyc_btcpp_set_reactive_exceptions(c_int::from(enable)) }
 }
 
 /// What the trampolines reach through the loader's `context` pointer.

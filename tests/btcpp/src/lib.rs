@@ -93,10 +93,11 @@ pub enum Status {
     Failure,
 }
 
-/// The world the tree's Actions and Conditions act on. Each method gets the node's registration
-/// ID (`MoveTo`) and its input ports' values in the order the `<TreeNodesModel>` declares them
-/// (`["cube"]`). A panic in any of them abandons the tick and is re-raised by the function that
-/// ticked.
+/// The world the tree's Actions and Conditions act on. Each method gets the node's policyc name
+/// (`MoveTo`: its registration ID, or for a node policyc renamed for BT.CPP the `policyc_name`
+/// of its `<MetadataFields>` in the `<TreeNodesModel>` — `Sleep` for the node `Sleep_Action`)
+/// and its input ports' values in the order the `<TreeNodesModel>` declares them (`["cube"]`).
+/// A panic in any of them abandons the tick and is re-raised by the function that ticked.
 pub trait ScriptedWorld {
     /// A condition node is ticked (`BT::ConditionNode::tick`): does it hold?
     fn condition(&mut self, name: &str, args: &[String]) -> bool;
@@ -131,7 +132,7 @@ pub struct Event {
     /// at the end of a run.
     pub tick: usize,
     pub kind: EventKind,
-    /// The action's registration ID.
+    /// The action's policyc name (see [`ScriptedWorld`]).
     pub name: String,
     /// Its port values, in declaration order.
     pub args: Vec<String>,
@@ -240,6 +241,32 @@ pub fn check(xml: &str) -> Result<Outline, String> {
         let _ = xml;
         Err(missing())
     }
+}
+
+/// The node IDs BT.CPP's `BehaviorTreeFactory` registers itself (`builtinNodes()` of a fresh
+/// factory), sorted.
+pub fn builtin_node_ids() -> Result<Vec<String>, String> {
+    #[cfg(not(btcpp_missing))]
+    {
+        ffi::builtin_ids()
+    }
+    #[cfg(btcpp_missing)]
+    {
+        Err(missing())
+    }
+}
+
+/// BT.CPP's `ReactiveSequence::EnableException(enable)` and
+/// `ReactiveFallback::EnableException(enable)`: with `true`, a reactive node whose child other
+/// than the running one returns RUNNING throws (`only a single child can return RUNNING`)
+/// instead of halting the others. Off by default, which is BT.CPP's default mode. The setting
+/// is static in BT.CPP, so it holds for every tree of the process: set it only in a test binary
+/// of its own, with one test.
+pub fn set_reactive_exceptions(enable: bool) {
+    #[cfg(not(btcpp_missing))]
+    ffi::set_reactive_exceptions(enable);
+    #[cfg(btcpp_missing)]
+    let _ = enable;
 }
 
 #[cfg(btcpp_missing)]
@@ -382,4 +409,57 @@ pub fn run_with(xml: &str, world: &mut dyn ScriptedWorld, options: &RunOptions) 
     tree.halt()?;
     log.events.extend(tree.take_events());
     Ok(log)
+}
+
+/// C++ programs of a test's own against the BT.CPP this crate built (a test that compiles the
+/// `--emit btcpp-nodes` header, say): the compiler and flags the loader is compiled with (the
+/// `cc` crate's, recorded by `build.rs`), BT.CPP's headers, and its static library.
+pub mod cxx {
+    use std::path::{Path, PathBuf};
+    use std::process::Command;
+
+    /// The folder of the built library (`libbehaviortree_cpp.a`).
+    pub const OUT_DIR: &str = env!("POLICYC_BTCPP_OUT_DIR");
+    /// The unpacked BehaviorTree.CPP 4.10.0 source tree.
+    pub const SOURCE: &str = env!("POLICYC_BTCPP_SOURCE");
+    const CXX: &str = env!("POLICYC_BTCPP_CXX");
+    const CXX_ARGS: &str = env!("POLICYC_BTCPP_CXX_ARGS");
+
+    /// The compiler command the loader is compiled with: the program, then its arguments
+    /// (language standard, optimisation, BT.CPP's include paths and definitions).
+    pub fn compiler() -> Result<(PathBuf, Vec<String>), String> {
+        if CXX.is_empty() {
+            return Err("no C++ compiler was recorded: this build did not compile BT.CPP".to_string());
+        }
+        let args = CXX_ARGS.split('\u{1f}').filter(|arg| !arg.is_empty()).map(str::to_string).collect();
+        Ok((PathBuf::from(CXX), args))
+    }
+
+    /// Compile `sources` with that command, warnings as errors (`-Wall -Wextra -Werror`; BT.CPP's
+    /// own headers are system headers, so only the test's code is judged), `include` on the
+    /// include path, and link them with BT.CPP into the executable `output`. `Err` has the
+    /// compiler's output.
+    pub fn build_program(sources: &[&Path], include: &[&Path], output: &Path) -> Result<(), String> {
+        let (program, args) = compiler()?;
+        let mut command = Command::new(&program);
+        command.args(&args);
+        command.arg("-isystem").arg(Path::new(SOURCE).join("include"));
+        for dir in include {
+            command.arg("-I").arg(dir);
+        }
+        command.args(["-Wall", "-Wextra", "-Werror"]);
+        command.args(sources);
+        command.arg("-o").arg(output);
+        command.arg("-L").arg(OUT_DIR).args(["-lbehaviortree_cpp", "-pthread", "-ldl"]);
+        let result = command.output().map_err(|err| format!("run {}: {err}", program.display()))?;
+        if result.status.success() {
+            return Ok(());
+        }
+        Err(format!(
+            "{command:?} failed ({}):\n{}{}",
+            result.status,
+            String::from_utf8_lossy(&result.stdout),
+            String::from_utf8_lossy(&result.stderr)
+        ))
+    }
 }

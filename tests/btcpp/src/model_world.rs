@@ -13,7 +13,9 @@
 //! - a call whose declared pre-conditions do not hold fails at once (`onStart` returns
 //!   FAILURE), as a real robot placing a cube it does not hold would;
 //! - [`ModelWorld::fail_next`] makes the next calls of an action run their duration and fail
-//!   without effects; a halted call has no effect either.
+//!   without effects; a halted call has no effect either;
+//! - [`ModelWorld::clear_at`] makes a fact false at the start of a tick (the symbolic world's
+//!   `clear` event: a battery that drops), before anything of that tick is ticked.
 //!
 //! The world also records what BT.CPP did with it: every call ([`ModelWorld::calls`]) and every
 //! start that came while another call was still running ([`ModelWorld::overlaps`]).
@@ -57,6 +59,8 @@ pub struct ModelWorld {
     /// it halts the one that was running, even one with the same label (another node).
     active: Vec<(String, Call)>,
     tick: u64,
+    /// `(tick, fact)`: facts to make false once the world reaches the tick, in order.
+    clears: Vec<(u64, Fact)>,
     calls: Vec<(u64, String)>,
     overlaps: Vec<Overlap>,
 }
@@ -72,6 +76,7 @@ impl ModelWorld {
             failures: Vec::new(),
             active: Vec::new(),
             tick: 0,
+            clears: Vec::new(),
             calls: Vec::new(),
             overlaps: Vec::new(),
         };
@@ -105,6 +110,24 @@ impl ModelWorld {
         let args = action.contains('(').then_some(args);
         self.failures.push((name, args, count));
         self
+    }
+
+    /// `fact` (`BatteryOk`, `RobotAt(cube)`) becomes false at the start of tick `tick` (at
+    /// once for a tick already reached).
+    pub fn clear_at(mut self, tick: u64, fact: &str) -> ModelWorld {
+        self.clears.push((tick, parse_label(fact)));
+        self.apply_due();
+        self
+    }
+
+    fn apply_due(&mut self) {
+        let tick = self.tick;
+        let (due, later): (Vec<_>, Vec<_>) =
+            std::mem::take(&mut self.clears).into_iter().partition(|(at, _)| *at <= tick);
+        self.clears = later;
+        for (_, fact) in due {
+            self.facts.remove(&fact);
+        }
     }
 
     /// Ticks advanced so far.
@@ -281,6 +304,7 @@ impl ScriptedWorld for ModelWorld {
 
     fn advance(&mut self) {
         self.tick += 1;
+        self.apply_due();
     }
 }
 

@@ -16,64 +16,6 @@ mod common;
 use common::*;
 use policyc_btcpp::skip_without_btcpp;
 
-/// What one comparison found.
-struct Compared {
-    starts: usize,
-    ticks: u64,
-    /// Halts BT.CPP made after the start that replaced the halted action.
-    start_before_halt: usize,
-}
-
-/// Run `example` on both executors and compare; `Err` says exactly how they differ.
-fn compare(example: &Example, durations: &Durations, fail: Option<&str>) -> Result<Compared, String> {
-    let policyc = run_policyc(example, durations, fail);
-    let (outcome, reason) = policyc.outcome.clone().expect("policyc runs have an outcome");
-    if !example.chatters() && !policyc.succeeded {
-        return Err(format!("policyc's own run did not succeed: {outcome:?}: {reason}"));
-    }
-    // A run that succeeds gets room to show a later end; one that does not (the chattering
-    // example, stopped by policyc's detector) is compared over policyc's ticks.
-    let max_ticks = if policyc.succeeded { policyc.ticks + 100 } else { policyc.ticks };
-    let (btcpp, _log, world) = run_btcpp(example, durations, fail, max_ticks);
-    if btcpp.starts() != policyc.starts() {
-        return Err(format!(
-            "different skills started\npolicyc: {:?}\nBT.CPP:  {:?}",
-            policyc.starts(),
-            btcpp.starts()
-        ));
-    }
-    if btcpp.timed_starts() != policyc.timed_starts() {
-        return Err(format!(
-            "the same skills started at different ticks\npolicyc: {:?}\nBT.CPP:  {:?}",
-            policyc.timed_starts(),
-            btcpp.timed_starts()
-        ));
-    }
-    let (normalized, moved) = halts_before_starts(&btcpp);
-    if let Some(difference) = first_difference(&policyc.events, &normalized) {
-        return Err(format!(
-            "different action events (BT.CPP's halts moved before its starts): {difference}"
-        ));
-    }
-    if moved != world.overlaps().len() {
-        return Err(format!(
-            "{moved} halts came after a start, but the world saw {} starts while another call ran: {:?}",
-            world.overlaps().len(),
-            world.overlaps()
-        ));
-    }
-    if policyc.succeeded && (!btcpp.succeeded || btcpp.ticks != policyc.ticks) {
-        return Err(format!(
-            "policyc's root succeeded at tick {}, BT.CPP's run ended after {} ticks with success = {}",
-            policyc.ticks, btcpp.ticks, btcpp.succeeded
-        ));
-    }
-    if !policyc.succeeded && btcpp.ticks != policyc.ticks {
-        return Err(format!("policyc ran {} ticks ({outcome:?}), BT.CPP {}", policyc.ticks, btcpp.ticks));
-    }
-    Ok(Compared { starts: policyc.starts().len(), ticks: policyc.ticks, start_before_halt: moved })
-}
-
 /// The two duration schemes both worlds are built with.
 fn schemes(example: &Example) -> [(&'static str, Durations); 2] {
     [
@@ -90,7 +32,7 @@ fn compare_all(what: &str, fail_of: impl Fn(&Example) -> Option<String>) {
     for example in examples() {
         let fail = fail_of(&example);
         for (scheme, durations) in schemes(&example) {
-            match compare(&example, &durations, fail.as_deref()) {
+            match compare(&example, &Script::new(durations).failing(fail.as_deref())) {
                 Ok(found) => {
                     compared += 1;
                     println!(

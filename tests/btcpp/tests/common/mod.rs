@@ -11,6 +11,7 @@ use policyc_btcpp::model_world::ModelWorld;
 use policyc_btcpp::{EventKind, RunLog, RunOptions, StopWhen};
 use policyc_ir::bt::{Bt, NodeKind};
 use policyc_ir::emit::bt as bt_emit;
+use policyc_ir::emit::btcpp_names::BtcppNames;
 use policyc_ir::model::Model;
 use policyc_runtime::symbolic::{DEFAULT_DURATION, DEFAULT_DURATIONS};
 use policyc_runtime::{MemoryTrace, Outcome, Policy, RunConfig, Scenario, SymbolicWorld};
@@ -24,6 +25,20 @@ pub struct Example {
 }
 
 impl Example {
+    /// Task `task` of a policy given as text (`file` names it in messages); `None` with the
+    /// errors when policyc refuses it.
+    pub fn from_source(file: &str, source: &str, task: usize) -> Result<Example, String> {
+        let analysis = policyc_sema::analyze(file, source, &Stdlib, Options::default());
+        let errors: Vec<_> = analysis.diagnostics.iter().filter(|d| d.is_error()).collect();
+        if !errors.is_empty() {
+            return Err(format!("{file}: policyc refuses it: {errors:#?}\n{source}"));
+        }
+        if analysis.bts.get(task).is_none_or(Option::is_none) {
+            return Err(format!("{file}: no task {task}"));
+        }
+        Ok(Example { file: file.to_string(), analysis, task })
+    }
+
     pub fn model(&self) -> &Model {
         &self.analysis.model
     }
@@ -37,6 +52,18 @@ impl Example {
     pub fn xml(&self) -> String {
         let bts: Vec<&Bt> = self.analysis.bts.iter().flatten().collect();
         bt_emit::btcpp(self.model(), &bts, &self.bt().task)
+    }
+
+    /// What `policyc compile FILE --target bt --emit btcpp-nodes` writes, in `namespace`.
+    pub fn header(&self, namespace: &str) -> String {
+        let bts: Vec<&Bt> = self.analysis.bts.iter().flatten().collect();
+        policyc_ir::emit::btcpp_nodes::btcpp_nodes(self.model(), &bts, &self.bt().task, namespace)
+    }
+
+    /// The BT.CPP names of this policy's nodes, ports and trees.
+    pub fn names(&self) -> BtcppNames {
+        let bts: Vec<&Bt> = self.analysis.bts.iter().flatten().collect();
+        BtcppNames::new(self.model(), bts.iter().map(|bt| bt.task.as_str()))
     }
 
     /// The chattering example never reaches its goal: its runs are compared over policyc's
@@ -80,8 +107,14 @@ pub fn examples() -> Vec<Example> {
 }
 
 /// The outline BT.CPP should build from policyc's `bt` (the format of
-/// `policyc_btcpp::Outline::text`), and its node count.
+/// `policyc_btcpp::Outline::text`), and its node count, under the BT.CPP names of `model`
+/// (`BtcppNames`: the node IDs and port names the XML uses).
 pub fn expected_outline(model: &Model, bt: &Bt) -> (usize, String) {
+    expected_outline_named(model, bt, &BtcppNames::new(model, [bt.task.as_str()]))
+}
+
+/// [`expected_outline`] with the names given.
+pub fn expected_outline_named(model: &Model, bt: &Bt, names: &BtcppNames) -> (usize, String) {
     let mut text = String::new();
     let mut nodes = 0;
     if bt.is_empty() {
@@ -103,12 +136,13 @@ pub fn expected_outline(model: &Model, bt: &Bt) -> (usize, String) {
                 }
             }
             NodeKind::Condition(atom) => {
-                let condition = model.condition(atom.condition);
-                text.push_str(&leaf_line(&indent, &condition.name, &condition.params, &atom.args, model));
+                let (id, ports) = (names.condition(atom.condition), names.condition_ports(atom.condition));
+                text.push_str(&leaf_line(&indent, id, ports, &atom.args, model));
             }
             NodeKind::Action(action) => {
                 let skill = model.skill(action.skill);
-                let leaf = |indent: &str| leaf_line(indent, &skill.name, &skill.params, &action.args, model);
+                let (id, ports) = (names.skill(action.skill), names.skill_ports(action.skill));
+                let leaf = |indent: &str| leaf_line(indent, id, ports, &action.args, model);
                 if skill.decorators.is_plain() {
                     text.push_str(&leaf(&indent));
                 } else {
@@ -158,14 +192,14 @@ pub fn expected_outline(model: &Model, bt: &Bt) -> (usize, String) {
 
 fn leaf_line(
     indent: &str,
-    name: &str,
-    params: &[policyc_ir::model::ParamDef],
+    id: &str,
+    ports: &[String],
     args: &[policyc_ir::model::EntityId],
     model: &Model,
 ) -> String {
-    let mut line = format!("{indent}{name}");
-    for (param, &arg) in params.iter().zip(args) {
-        line.push_str(&format!(" {}={}", param.name, model.entity(arg).name));
+    let mut line = format!("{indent}{id}");
+    for (port, &arg) in ports.iter().zip(args) {
+        line.push_str(&format!(" {port}={}", model.entity(arg).name));
     }
     line.push('\n');
     line
@@ -229,17 +263,53 @@ impl Run {
     }
 }
 
+/// What both worlds of a comparison are made to do: every skill's duration, a ground action
+/// whose first call fails, and facts that become false at a tick (a battery that drops).
+#[derive(Clone, Debug, Default)]
+pub struct Script {
+    pub durations: Durations,
+    /// A ground action's label (`MoveTo(cube)`): its first call fails.
+    pub fail: Option<String>,
+    /// `(tick, fact)`: `fact` (`BatteryOk`) becomes false at the start of tick `tick`.
+    pub clears: Vec<(u64, String)>,
+}
+
+impl Script {
+    pub fn new(durations: Durations) -> Script {
+        Script { durations, fail: None, clears: Vec::new() }
+    }
+
+    pub fn failing(mut self, fail: Option<&str>) -> Script {
+        self.fail = fail.map(str::to_string);
+        self
+    }
+
+    pub fn clearing(mut self, tick: u64, fact: &str) -> Script {
+        self.clears.push((tick, fact.to_string()));
+        self
+    }
+}
+
 /// `example` on policyc's runtime (BT executor, symbolic world), every skill taking its
 /// `durations`, and with `fail` (a ground action's label) failing its first call.
 pub fn run_policyc(example: &Example, durations: &Durations, fail: Option<&str>) -> Run {
+    run_policyc_script(example, &Script::new(durations.clone()).failing(fail))
+}
+
+/// `example` on policyc's runtime (BT executor, symbolic world) under `script`.
+pub fn run_policyc_script(example: &Example, script: &Script) -> Run {
     let mut scenario = String::from("durations = { ");
-    let entries: Vec<String> = durations.iter().map(|(name, ticks)| format!("{name} = {ticks}")).collect();
+    let entries: Vec<String> =
+        script.durations.iter().map(|(name, ticks)| format!("{name} = {ticks}")).collect();
     scenario.push_str(&entries.join(", "));
     scenario.push_str(" }\n");
-    if let Some(action) = fail {
+    if let Some(action) = &script.fail {
         scenario.push_str(&format!(
             "[[event]]\ntick = 0\nfail = \"{action}\"\ncount = 1\nreason = \"scripted failure\"\n"
         ));
+    }
+    for (tick, fact) in &script.clears {
+        scenario.push_str(&format!("[[event]]\ntick = {tick}\nclear = \"{fact}\"\n"));
     }
     let model = example.model();
     let scenario =
@@ -267,12 +337,21 @@ pub fn run_btcpp(
     fail: Option<&str>,
     max_ticks: u64,
 ) -> (Run, RunLog, ModelWorld) {
+    run_btcpp_script(example, &Script::new(durations.clone()).failing(fail), max_ticks)
+}
+
+/// `example`'s XML in BT.CPP against a [`ModelWorld`] under `script`, for at most `max_ticks`
+/// ticks (stopping at the first SUCCESS). The world is returned too.
+pub fn run_btcpp_script(example: &Example, script: &Script, max_ticks: u64) -> (Run, RunLog, ModelWorld) {
     let mut world = ModelWorld::new(example.model(), 1);
-    for (name, &ticks) in durations {
+    for (name, &ticks) in &script.durations {
         world = world.with_duration(name, ticks);
     }
-    if let Some(action) = fail {
+    if let Some(action) = &script.fail {
         world = world.fail_next(action, 1);
+    }
+    for (tick, fact) in &script.clears {
+        world = world.clear_at(*tick, fact);
     }
     let options =
         RunOptions { max_ticks: max_ticks as usize, tick_interval: None, stop_when: StopWhen::Success };
@@ -345,4 +424,65 @@ pub fn first_difference(a: &[Timed], b: &[Timed]) -> Option<String> {
             .join("\n")
     };
     Some(format!("first difference at event {index}\npolicyc:\n{}\nBT.CPP:\n{}", window(a), window(b)))
+}
+
+/// What one comparison found.
+pub struct Compared {
+    pub starts: usize,
+    pub ticks: u64,
+    /// Halts BT.CPP made after the start that replaced the halted action.
+    pub start_before_halt: usize,
+}
+
+/// Run `example` under `script` on policyc's runtime and in BT.CPP and compare: the same skills
+/// with the same arguments started at the same ticks, the same action events once BT.CPP's
+/// halts are moved before the starts of their tick (and as many moved as the world saw
+/// overlapping calls), the same end. `Err` says exactly how they differ.
+pub fn compare(example: &Example, script: &Script) -> Result<Compared, String> {
+    let policyc = run_policyc_script(example, script);
+    let (outcome, reason) = policyc.outcome.clone().expect("policyc runs have an outcome");
+    if !example.chatters() && !policyc.succeeded {
+        return Err(format!("policyc's own run did not succeed: {outcome:?}: {reason}"));
+    }
+    // A run that succeeds gets room to show a later end; one that does not (the chattering
+    // example, stopped by policyc's detector) is compared over policyc's ticks.
+    let max_ticks = if policyc.succeeded { policyc.ticks + 100 } else { policyc.ticks };
+    let (btcpp, _log, world) = run_btcpp_script(example, script, max_ticks);
+    if btcpp.starts() != policyc.starts() {
+        return Err(format!(
+            "different skills started\npolicyc: {:?}\nBT.CPP:  {:?}",
+            policyc.starts(),
+            btcpp.starts()
+        ));
+    }
+    if btcpp.timed_starts() != policyc.timed_starts() {
+        return Err(format!(
+            "the same skills started at different ticks\npolicyc: {:?}\nBT.CPP:  {:?}",
+            policyc.timed_starts(),
+            btcpp.timed_starts()
+        ));
+    }
+    let (normalized, moved) = halts_before_starts(&btcpp);
+    if let Some(difference) = first_difference(&policyc.events, &normalized) {
+        return Err(format!(
+            "different action events (BT.CPP's halts moved before its starts): {difference}"
+        ));
+    }
+    if moved != world.overlaps().len() {
+        return Err(format!(
+            "{moved} halts came after a start, but the world saw {} starts while another call ran: {:?}",
+            world.overlaps().len(),
+            world.overlaps()
+        ));
+    }
+    if policyc.succeeded && (!btcpp.succeeded || btcpp.ticks != policyc.ticks) {
+        return Err(format!(
+            "policyc's root succeeded at tick {}, BT.CPP's run ended after {} ticks with success = {}",
+            policyc.ticks, btcpp.ticks, btcpp.succeeded
+        ));
+    }
+    if !policyc.succeeded && btcpp.ticks != policyc.ticks {
+        return Err(format!("policyc ran {} ticks ({outcome:?}), BT.CPP {}", policyc.ticks, btcpp.ticks));
+    }
+    Ok(Compared { starts: policyc.starts().len(), ticks: policyc.ticks, start_before_halt: moved })
 }
