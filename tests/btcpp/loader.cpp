@@ -1,7 +1,9 @@
 // The loader between policyc's tests and the real BehaviorTree.CPP: it reads the
 // <TreeNodesModel> of an XML text, registers every Action and Condition declared there as a
-// node that calls back into Rust (with the node's registration ID and its input ports' values in
-// declaration order), creates the tree with createTreeFromText and ticks it on request.
+// node that calls back into Rust (with the node's policyc name — its registration ID, or the
+// <Metadata policyc_name="…"/> of a node policyc renamed — and its input ports' values in
+// declaration order), creates the tree with createTreeFromText and ticks it on request. It also
+// lists BT.CPP's built-in node IDs and switches the reactive nodes' strict mode.
 //
 // Everything here is reached through the `extern "C"` functions at the bottom, and each of them
 // catches every C++ exception and turns it into an error string: a malformed XML, an unknown

@@ -11,7 +11,8 @@
 //!   main tree (`main_tree_to_execute`). Everything else in the tree (`ReactiveSequence`,
 //!   `ReactiveFallback`, `RetryUntilSuccessful`, `Timeout`, `Delay`, …) is BT.CPP's own node.
 //! - A tick is `Tree::tickExactlyOnce()`. Every node callback comes to a [`ScriptedWorld`] with
-//!   the node's registration ID and its port values in declaration order: a condition's
+//!   the node's policyc name (its registration ID, or the `policyc_name` metadata of a node
+//!   policyc renamed for BT.CPP) and its port values in declaration order: a condition's
 //!   `tick` → [`ScriptedWorld::condition`], an action's `onStart` → [`ScriptedWorld::start`],
 //!   `onRunning` → [`ScriptedWorld::running`], `onHalted` → [`ScriptedWorld::halted`].
 //! - Every C++ exception is caught at the FFI boundary and returned as `Err(text)`: a malformed
