@@ -131,7 +131,7 @@ pub fn emit(
     emit: compile::Emit,
 ) -> Result<String, CliError> {
     use compile::Emit;
-    use policyc_ir::emit::{bt as bt_emit, fsm as fsm_emit, py_trees as py_trees_emit};
+    use policyc_ir::emit::{bt as bt_emit, btcpp_nodes, fsm as fsm_emit, py_trees as py_trees_emit};
     let compiled = expect_compiled(analysis, task)?;
     let model = compiled.model;
     let json = |value: serde_json::Value| {
@@ -149,6 +149,12 @@ pub fn emit(
                 let bts: Vec<&policyc_ir::bt::Bt> = analysis.bts.iter().flatten().collect();
                 Ok(bt_emit::btcpp(model, &bts, &bt.task))
             }
+            Emit::BtcppNodes => {
+                // The nodes of the same trees, registered under the XML's IDs.
+                let bts: Vec<&policyc_ir::bt::Bt> = analysis.bts.iter().flatten().collect();
+                let namespace = btcpp_nodes::default_namespace(&bt.task);
+                Ok(btcpp_nodes::btcpp_nodes(model, &bts, &bt.task, &namespace))
+            }
             Emit::Scxml => unsupported("scxml"),
             Emit::PyTrees => Ok(py_trees_emit::module(model, bt)),
         },
@@ -159,6 +165,7 @@ pub fn emit(
             Emit::Scxml => Ok(fsm_emit::fsm_scxml(&fsm, model)),
             Emit::Btcpp => unsupported("btcpp"),
             Emit::PyTrees => unsupported("py-trees"),
+            Emit::BtcppNodes => unsupported("btcpp-nodes"),
         },
         Lowered::Hfsm(hfsm) => match emit {
             Emit::Text => Ok(fsm_emit::hfsm_text(&hfsm, model)),
@@ -167,6 +174,7 @@ pub fn emit(
             Emit::Scxml => Ok(fsm_emit::hfsm_scxml(&hfsm, model)),
             Emit::Btcpp => unsupported("btcpp"),
             Emit::PyTrees => unsupported("py-trees"),
+            Emit::BtcppNodes => unsupported("btcpp-nodes"),
         },
     }
 }
