@@ -1,7 +1,9 @@
 // The loader between policyc's tests and the real BehaviorTree.CPP: it reads the
 // <TreeNodesModel> of an XML text, registers every Action and Condition declared there as a
-// node that calls back into Rust (with the node's registration ID and its input ports' values in
-// declaration order), creates the tree with createTreeFromText and ticks it on request.
+// node that calls back into Rust (with the node's policyc name — its registration ID, or the
+// <Metadata policyc_name="…"/> of a node policyc renamed — and its input ports' values in
+// declaration order), creates the tree with createTreeFromText and ticks it on request. It also
+// lists BT.CPP's built-in node IDs and switches the reactive nodes' strict mode.
 //
 // Everything here is reached through the `extern "C"` functions at the bottom, and each of them
 // catches every C++ exception and turns it into an error string: a malformed XML, an unknown
@@ -61,7 +63,11 @@ struct CallbackFailed : std::runtime_error
 struct DeclaredNode
 {
   bool is_condition = false;
+  // The registration ID.
   std::string id;
+  // The name the callbacks get: policyc's name (the <Metadata policyc_name="…"/> of a node
+  // policyc renamed for BT.CPP), else the ID.
+  std::string name;
   std::vector<std::string> ports;
 };
 
@@ -153,7 +159,7 @@ public:
 private:
   int invoke(PolicycBtcppCallback callback)
   {
-    return call(callback, callbacks_ ? callbacks_->context : nullptr, declared_->id,
+    return call(callback, callbacks_ ? callbacks_->context : nullptr, declared_->name,
                 portValues(*this, declared_->ports));
   }
 
@@ -173,7 +179,7 @@ public:
   BT::NodeStatus tick() override
   {
     const int code = call(callbacks_ ? callbacks_->condition : nullptr,
-                          callbacks_ ? callbacks_->context : nullptr, declared_->id,
+                          callbacks_ ? callbacks_->context : nullptr, declared_->name,
                           portValues(*this, declared_->ports));
     switch(code)
     {
@@ -237,13 +243,31 @@ std::vector<std::shared_ptr<const DeclaredNode>> readModel(const std::string& xm
       throw std::runtime_error("a <" + kind + "> of <TreeNodesModel> has no ID");
     }
     node->id = id;
+    node->name = id;
     for(auto* port = element->FirstChildElement(); port != nullptr;
         port = port->NextSiblingElement())
     {
+      if(std::strcmp(port->Name(), "MetadataFields") == 0)
+      {
+        for(auto* field = port->FirstChildElement(); field != nullptr;
+            field = field->NextSiblingElement())
+        {
+          const char* original =
+              std::strcmp(field->Name(), "Metadata") == 0 ? field->Attribute("policyc_name") : nullptr;
+          if(original == nullptr || *original == '\0')
+          {
+            throw std::runtime_error(kind + " " + node->id +
+                                     ": only <Metadata policyc_name=\"…\"/> is supported in "
+                                     "<MetadataFields>");
+          }
+          node->name = original;
+        }
+        continue;
+      }
       if(std::strcmp(port->Name(), "input_port") != 0)
       {
         throw std::runtime_error(kind + " " + node->id + " declares a <" + port->Name() +
-                                 ">: only input_port is supported");
+                                 ">: only input_port and MetadataFields are supported");
       }
       const char* name = port->Attribute("name");
       if(name == nullptr || *name == '\0')
@@ -365,6 +389,10 @@ PolicycBtcppTree* policyc_btcpp_load(const char* xml, size_t length,
       manifest.type = node->is_condition ? BT::NodeType::CONDITION : BT::NodeType::ACTION;
       manifest.registration_ID = node->id;
       manifest.ports = ports;
+      if(node->name != node->id)
+      {
+        manifest.metadata = { { "policyc_name", node->name } };
+      }
       BT::NodeBuilder builder;
       if(node->is_condition)
       {
@@ -505,6 +533,40 @@ void policyc_btcpp_free(PolicycBtcppTree* loaded)
   }
   catch(...)
   {}
+}
+
+// The IDs BT.CPP's factory registers itself (BehaviorTreeFactory::builtinNodes), sorted, one
+// per line; null with `*error` on failure.
+char* policyc_btcpp_builtin_ids(char** error)
+{
+  try
+  {
+    const BT::BehaviorTreeFactory factory;
+    std::ostringstream out;
+    for(const auto& id : factory.builtinNodes())
+    {
+      out << id << '\n';
+    }
+    return copyString(out.str());
+  }
+  catch(const std::exception& exception)
+  {
+    setError(error, exception.what());
+  }
+  catch(...)
+  {
+    setError(error, "a non-standard C++ exception");
+  }
+  return nullptr;
+}
+
+// ReactiveSequence::EnableException and ReactiveFallback::EnableException: whether a reactive
+// node throws when a child other than the one running returns RUNNING. Process-wide (static
+// in BT.CPP); off by default.
+void policyc_btcpp_set_reactive_exceptions(int enable)
+{
+  BT::ReactiveSequence::EnableException(enable != 0);
+  BT::ReactiveFallback::EnableException(enable != 0);
 }
 
 void policyc_btcpp_string_free(char* text)
