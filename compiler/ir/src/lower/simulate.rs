@@ -1,9 +1,10 @@
 //! Symbolic execution of a BT under the assumptions of SPEC §3.2: every action returns Running
 //! when ticked, and (for the nominal plan) succeeds and applies its declared effects.
 //!
-//! Two tick functions: [`tick_memoryless`], the plain recursive definition `verify` uses, and
-//! [`IncrementalTicker`], which re-evaluates only the subtrees whose conditions changed so that
-//! simulating the nominal plan of a 10k-goal task stays linear. Tests check they agree.
+//! One tick function, [`IncrementalTicker`], which re-evaluates only the subtrees whose
+//! conditions changed so that simulating the nominal plan of a 10k-goal task stays linear. The
+//! definition of a tick is the runtime's BT executor; a test (`tests/lower_fsm.rs`) checks the
+//! ticker against it on random trees.
 
 use std::collections::BTreeSet;
 
