@@ -17,9 +17,14 @@ impl std::fmt::Display for CliError {
 
 /// Read a policy file as UTF-8 text.
 pub fn read_source(path: &Path) -> Result<String, CliError> {
+    read_text(path, "policy file")
+}
+
+/// Read a file as UTF-8 text; `what` names it in the error for a directory (`a trace`).
+pub fn read_text(path: &Path, what: &str) -> Result<String, CliError> {
     let shown = path.display();
     if path.is_dir() {
-        return Err(CliError(format!("`{shown}` is a directory, not a policy file")));
+        return Err(CliError(format!("`{shown}` is a directory, not a {what}")));
     }
     let bytes = std::fs::read(path).map_err(|err| match err.kind() {
         std::io::ErrorKind::NotFound => CliError(format!("cannot read `{shown}`: no such file")),

@@ -64,18 +64,7 @@ fn written(out: &Path, trace: &Trace, bytes: usize) -> String {
 }
 
 fn read_trace(path: &Path) -> Result<String, CliError> {
-    let shown = path.display();
-    if path.is_dir() {
-        return Err(CliError(format!("`{shown}` is a directory, not a trace")));
-    }
-    let bytes = std::fs::read(path).map_err(|err| match err.kind() {
-        std::io::ErrorKind::NotFound => CliError(format!("cannot read `{shown}`: no such file")),
-        _ => CliError(format!("cannot read `{shown}`: {err}")),
-    })?;
-    String::from_utf8(bytes).map_err(|err| {
-        let offset = err.utf8_error().valid_up_to();
-        CliError(format!("cannot read `{shown}`: not UTF-8 text (invalid byte at offset {offset})"))
-    })
+    crate::io::read_text(path, "trace")
 }
 
 /// `--serve ADDR`: `PORT` alone is on the loopback interface.
